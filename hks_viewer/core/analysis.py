@@ -1,0 +1,146 @@
+"""Analysis built on the spectrum (paper §§2–5): heat kernel, diffusion, GPS, features, MDS, curvature.
+
+Vertex indices here are our (cleaned) indices; the CLI and the window translate the file's ids.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from hks_viewer.core.mesh import Mesh
+from hks_viewer.core.signature import SignatureField
+
+#: Default matching threshold: d[t1,t2](x, y) below this fraction of the signature norm of x
+#: over the window (scale-free: the same value works on any shape, window and sample count).
+DEFAULT_MATCH_RATIO = 0.05
+#: Default time of feature detection, as a position in log t between tmin (0) and tmax (1).
+FEATURE_LOG_POSITION = 0.75
+
+
+def heat_kernel(evals: np.ndarray, evecs: np.ndarray, source: int, t: float) -> np.ndarray:
+    """kₜ(x, ·) = Σᵢ e^{−λᵢt} φᵢ(x) φᵢ(·) from a source vertex x (Eq. 3, Fig. 2a), (n,)."""
+    return evecs @ (np.exp(-evals * t) * evecs[source])
+
+
+def diffuse(evals: np.ndarray, evecs: np.ndarray, mass: np.ndarray, f: np.ndarray,
+            t: float) -> np.ndarray:
+    """Heat diffusion u_t = Φ e^{−Λt} Φᵀ A f of an initial function f (§4, e^{−tL} f), (n,)."""
+    return evecs @ (np.exp(-evals * t) * (evecs.T @ (mass * f)))
+
+
+def diffusion_distance(evals: np.ndarray, evecs: np.ndarray, source: int, t: float) -> np.ndarray:
+    """d_t(x, ·) with d_t²(x,y) = Σᵢ e^{−λᵢt} (φᵢ(x) − φᵢ(y))² (§3), (n,)."""
+    w = np.exp(-evals * t)
+    d2 = ((evecs - evecs[source]) ** 2) @ w
+    return np.sqrt(np.maximum(d2, 0.0))
+
+
+def eccentricity(evals: np.ndarray, evecs: np.ndarray, mass: np.ndarray, t: float) -> np.ndarray:
+    """ecc_t(x) = (1/A_M) ∫ d_t²(x,y) dy = kₜ(x,x) + H(t)/A_M − (2/A_M) Σᵢ e^{−λᵢt} φᵢ(x) ∫φᵢ."""
+    w = np.exp(-evals * t)
+    area = mass.sum()
+    integrals = evecs.T @ mass  # ∫ φᵢ
+    return (evecs**2) @ w + w.sum() / area - 2.0 / area * (evecs @ (w * integrals))
+
+
+def global_point_signature(evals: np.ndarray, evecs: np.ndarray, n_zero: int) -> np.ndarray:
+    """GPS(x) = (φ₁(x)/√λ₁, φ₂(x)/√λ₂, …) over the non-zero modes (Rustamov 2007), (n, k − n_zero)."""
+    return evecs[:, n_zero:] / np.sqrt(evals[n_zero:])
+
+
+def matches(field: SignatureField, vertex: int, t1: float, t2: float,
+            ratio: float = DEFAULT_MATCH_RATIO) -> np.ndarray:
+    """Vertices within ``ratio`` × (signature norm of x) of x in d[t1,t2] (Figs. 7, 8), ascending."""
+    d = field.distance_from(vertex, t1, t2)
+    return np.flatnonzero(d <= ratio * field.norm(vertex, t1, t2))
+
+
+def matches_across(source: SignatureField, vertex: int, target: SignatureField, t1: float,
+                   t2: float, ratio: float = DEFAULT_MATCH_RATIO) -> np.ndarray:
+    """Vertices of another shape within the threshold of x's signature; both fields must share times."""
+    if len(source.times) != len(target.times) or not np.allclose(source.times, target.times):
+        raise ValueError("signatures are comparable only on common times: build both fields "
+                         "with the same times")
+    w = source.window(t1, t2)
+    d = target.distance_to_signature(source.scaled[vertex, w], w)
+    return np.flatnonzero(d <= ratio * source.norm(vertex, t1, t2))
+
+
+def two_ring(mesh: Mesh) -> sp.csr_matrix:
+    """(n, n) boolean adjacency of the 2-ring (neighbours and their neighbours, not the vertex)."""
+    f = mesh.faces
+    e = f[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    n = mesh.n_vertices
+    adj = sp.coo_matrix((np.ones(len(e), bool), (e[:, 0], e[:, 1])), shape=(n, n)).tocsr()
+    adj = adj + adj.T
+    ring2 = (adj + adj @ adj).tocsr()
+    ring2.setdiag(False)
+    ring2.eliminate_zeros()
+    return ring2
+
+
+def feature_points(mesh: Mesh, values: np.ndarray) -> np.ndarray:
+    """Vertices x with values[x] > values[y] for every y in the 2-ring of x (§5.1, Fig. 9a).
+
+    Ties are broken deterministically: among equal values the lower vertex index counts as larger.
+    """
+    n = mesh.n_vertices
+    order = np.lexsort((-np.arange(n), values))  # ascending value, then descending index
+    rank = np.empty(n, np.int64)
+    rank[order] = np.arange(n)
+    ring = two_ring(mesh).tocoo()
+    best = np.full(n, -1, np.int64)
+    np.maximum.at(best, ring.row, rank[ring.col])
+    return np.flatnonzero(rank > best)
+
+
+def feature_time(times: np.ndarray, position: float = FEATURE_LOG_POSITION) -> float:
+    """The default large t of feature detection: ``position`` of the way along log t."""
+    lt = np.log(times)
+    return float(np.exp(lt[0] + position * (lt[-1] - lt[0])))
+
+
+def classical_mds(distances: np.ndarray, dim: int = 2) -> np.ndarray:
+    """Classical (Torgerson) MDS of a distance matrix, (m, dim) (Figs. 9b–c, 10)."""
+    D2 = np.asarray(distances, float) ** 2
+    m = len(D2)
+    J = np.eye(m) - 1.0 / m
+    B = -0.5 * J @ D2 @ J
+    vals, vecs = np.linalg.eigh(B)
+    idx = np.argsort(vals)[::-1][:dim]
+    return vecs[:, idx] * np.sqrt(np.maximum(vals[idx], 0.0))
+
+
+def signature_distances(signatures: np.ndarray, log_step: float) -> np.ndarray:
+    """Pairwise d (Eq. 6, our quadrature) between rows of scaled-HKS windows, (m, m)."""
+    s = np.asarray(signatures, float)
+    sq = (s * s).sum(axis=1)
+    d2 = sq[:, None] + sq[None, :] - 2.0 * s @ s.T
+    d = np.sqrt(np.maximum(d2, 0.0) * log_step)
+    np.fill_diagonal(d, 0.0)
+    return d
+
+
+def hks_curvature(field: SignatureField, t: float) -> np.ndarray:
+    """Small-t estimate of Gaussian curvature from kₜ(x,x) = (4πt)⁻¹ (1 + K t/3 + …) (§3, Fig. 3)."""
+    return 3.0 / t * (4.0 * np.pi * t * field.at(t) - 1.0)
+
+
+def angle_defect_curvature(mesh: Mesh, mass: np.ndarray | None = None) -> np.ndarray:
+    """Discrete Gaussian curvature (2π − Σ angles)/Aᵢ (π − Σ on the boundary), (n,)."""
+    from hks_viewer.core.laplacian import lumped_mass
+    from hks_viewer.core.topology import boundary_vertex_mask
+
+    v, f = mesh.vertices, mesh.faces
+    angles = np.zeros_like(f, dtype=float)
+    for k in range(3):
+        a = v[f[:, (k + 1) % 3]] - v[f[:, k]]
+        b = v[f[:, (k + 2) % 3]] - v[f[:, k]]
+        cos = np.einsum("ij,ij->i", a, b) / np.maximum(
+            np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1), 1e-300)
+        angles[:, k] = np.arccos(np.clip(cos, -1.0, 1.0))
+    total = np.bincount(f.ravel(), weights=angles.ravel(), minlength=mesh.n_vertices)
+    full = np.where(boundary_vertex_mask(mesh), np.pi, 2.0 * np.pi)
+    area = lumped_mass(v, f) if mass is None else mass
+    return (full - total) / area

@@ -1,0 +1,474 @@
+"""The k smallest eigenpairs of W φ = λ A φ (A diagonal), A-orthonormal and ascending.
+
+Band-by-band shift-invert ("spectrum slicing", as in Vallet & Lévy's Manifold Harmonics): ARPACK's
+cost grows with the square of the number of vectors it keeps, so instead of one call for 300
+eigenpairs we run several calls of ~50 eigenpairs each, at shifts σ spread through the spectrum.
+
+- Band 0 sits at a small negative shift (W − σA positive definite). Its eigenvalues estimate the
+  counting function N(λ) (Weyl: linear in λ on a surface), which places the other shifts up front,
+  so the bands can run in parallel processes.
+- ARPACK returns the eigenvalues nearest σ, so a band certifies that it holds *every* eigenvalue in
+  (σ − d, σ + d), d its farthest one. Neighbouring bands overlap; we cut them at the widest gap inside
+  the overlap (clusters of repeated eigenvalues stay whole) and refill any gap with another band.
+- Completeness is checked with Sylvester's law of inertia: the number of negative pivots of the
+  LDLᵀ factorisation of W − σA equals the number of eigenvalues below σ.
+- Every result is checked: relative residuals ‖Wφ − λAφ‖ / ‖λAφ‖ and ‖ΦᵀAΦ − I‖. Nothing falls back
+  silently to another solver; a failure raises :class:`SolverError` saying what failed.
+
+The mesh is scaled to unit area inside the solver (so σ = −1e-8 is small against λ₁ for any input
+scale) and eigenpairs are scaled back. Small problems (n ≤ ``DENSE_LIMIT``) use dense LAPACK.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import threading
+import time
+from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+from scipy.sparse.linalg import ArpackNoConvergence, LinearOperator, eigsh, splu
+from threadpoolctl import threadpool_limits
+
+from hks_viewer.core.errors import Cancelled, SolverError
+
+DENSE_LIMIT = 1500
+BAND_SIZE = 50
+#: A relative residual above this is a failed solve.
+RESIDUAL_LIMIT = 1e-6
+#: Eigenvalues below this fraction of λ_k count as zero modes (one per piece, Neumann).
+ZERO_MODE_RATIO = 1e-9
+#: Below this many vertices the bands run in this process (worker start-up would not pay off).
+PARALLEL_MIN_VERTICES = 20_000
+
+ProgressFn = Callable[[str, float], None]
+CancelFn = Callable[[], bool]
+
+
+@dataclass
+class SolveReport:
+    """How a spectrum was computed, and how good it is."""
+
+    method: str
+    k: int
+    seconds: float = 0.0
+    bands: int = 0
+    shifts: list[float] = field(default_factory=list)
+    workers: int = 1
+    max_residual: float = 0.0
+    orthonormality_error: float = 0.0
+    zero_modes: int = 0
+    warnings: list[str] = field(default_factory=list)
+
+
+# ------------------------------------------------------------------------------ factorisation
+
+
+class ShiftedFactor:
+    """SuperLU factorisation of W − σA with a symmetric ordering and no off-diagonal pivoting.
+
+    With diagonal pivots only, rows and columns are permuted alike and the signs of U's diagonal
+    are those of D in LDLᵀ: their negative count is the inertia (eigenvalues below σ). A fixed
+    random relabelling before SuperLU's minimum-degree ordering avoids the heavy fill that some
+    structured vertex orders (e.g. subdivided icosahedra) cause: 4× less fill on a 10k icosphere.
+    """
+
+    def __init__(self, W: sp.csr_matrix, A: np.ndarray, sigma: float):
+        self.sigma = sigma
+        n = W.shape[0]
+        self.perm = np.random.default_rng(12345).permutation(n)
+        M = (W - sigma * sp.diags(A)).tocsr()[self.perm][:, self.perm].tocsc()
+        self.lu = splu(
+            M,
+            permc_spec="MMD_AT_PLUS_A",
+            diag_pivot_thresh=0.0,
+            options={"SymmetricMode": True},
+        )
+        d = self.lu.U.diagonal()
+        symmetric_perm = np.array_equal(self.lu.perm_r, self.lu.perm_c)
+        self.negative_pivots = int((d < 0).sum()) if symmetric_perm else None
+        if not np.isfinite(d).all() or (np.abs(d) == 0).any():
+            raise RuntimeError("singular factor")
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        x = np.empty_like(b)
+        x[self.perm] = self.lu.solve(b[self.perm])
+        return x
+
+
+def _factor_near(W, A, sigma: float, scale: float) -> ShiftedFactor:
+    """Factor at σ, nudging σ if it lands (numerically) on an eigenvalue."""
+    last = None
+    for attempt in range(4):
+        s = sigma + attempt * 1e-7 * scale
+        try:
+            return ShiftedFactor(W, A, s)
+        except RuntimeError as exc:
+            last = exc
+    raise SolverError(f"cannot factorise W - sigma*A near sigma={sigma:.6g}: {last}")
+
+
+# ------------------------------------------------------------------------------------- bands
+
+
+@dataclass
+class Band:
+    sigma: float
+    evals: np.ndarray
+    evecs: np.ndarray
+    negative_pivots: int | None
+    lower: float  # every eigenvalue in (lower, upper) is in this band
+    upper: float
+
+
+def _solve_band(W, A, sigma: float, nev: int, tol: float, scale: float, cancel: CancelFn | None,
+                seed: int = 0, deflate: np.ndarray | None = None) -> Band:
+    """Eigenpairs nearest σ. ``deflate`` (n, p), A-orthonormal eigenvectors already known, are
+    projected out of the shift-inverted operator so that missing copies of a repeated eigenvalue
+    (which single-vector Lanczos can skip) become visible."""
+    n = W.shape[0]
+    nev = min(nev, n - 2)
+    factor = _factor_near(W, A, sigma, scale)
+    calls = [0]
+
+    def project(y):
+        return y if deflate is None else y - deflate @ (deflate.T @ (A * y))
+
+    def apply(x):
+        calls[0] += 1
+        if cancel is not None and calls[0] % 16 == 0 and cancel():
+            raise Cancelled("computation cancelled")
+        return project(factor.solve(x))
+
+    op = LinearOperator((n, n), matvec=apply, dtype=np.float64)
+    v0 = project(np.random.default_rng(seed).standard_normal(n))
+    ncv = min(n - 1, max(int(1.5 * nev) + 1, 40))
+    try:
+        vals, vecs = _eigsh_band(W, A, nev, factor.sigma, op, ncv, tol, v0)
+    except ArpackNoConvergence:
+        try:  # the same solver with a larger Krylov space; still checked below
+            vals, vecs = _eigsh_band(W, A, nev, factor.sigma, op, min(n - 1, 2 * nev + 1), tol, v0)
+        except ArpackNoConvergence as exc:
+            raise SolverError(
+                f"ARPACK did not converge at sigma={factor.sigma:.6g} "
+                f"({len(exc.eigenvalues)} of {nev} eigenpairs)"
+            ) from None
+    order = np.argsort(vals)
+    vals, vecs = vals[order], vecs[:, order]
+    d = np.abs(vals - factor.sigma).max()
+    margin = 1e-7 * max(d, abs(factor.sigma), 1e-12)  # a cluster at the far edge may be cut
+    below_all = factor.sigma < 0
+    return Band(
+        sigma=factor.sigma,
+        evals=vals,
+        evecs=vecs,
+        negative_pivots=factor.negative_pivots,
+        lower=-np.inf if below_all else factor.sigma - d + margin,
+        upper=factor.sigma + d - margin,
+    )
+
+
+def _eigsh_band(W, A, nev, sigma, op, ncv, tol, v0):
+    return eigsh(W, k=nev, M=sp.diags(A).tocsr(), sigma=sigma, which="LM", OPinv=op, ncv=ncv,
+                 tol=tol, v0=v0)
+
+
+# -------------------------------------------------------------------------- worker processes
+
+_WORKER: dict[str, object] = {}
+
+
+def _worker_init(W, A, tol, scale, cancel_event):
+    _WORKER.update(W=W, A=A, tol=tol, scale=scale, cancel=cancel_event)
+    threadpool_limits(1)
+
+
+def _worker_band(sigma: float, nev: int) -> Band:
+    ev = _WORKER["cancel"]
+    return _solve_band(_WORKER["W"], _WORKER["A"], sigma, nev, _WORKER["tol"], _WORKER["scale"],
+                       ev.is_set)
+
+
+# --------------------------------------------------------------------------------- the solver
+
+
+def solve_eigenpairs(
+    W: sp.spmatrix,
+    A: np.ndarray,
+    k: int,
+    tol: float = 1e-10,
+    band_size: int = BAND_SIZE,
+    workers: int | None = None,
+    progress: ProgressFn | None = None,
+    cancel: CancelFn | None = None,
+) -> tuple[np.ndarray, np.ndarray, SolveReport]:
+    """The k smallest eigenpairs of W φ = λ A φ: evals (k,) ascending, evecs (n, k), Φᵀ A Φ = I.
+
+    W : (n, n) sparse symmetric PSD ; A : (n,) positive vertex areas.
+    ``progress(stage, fraction)`` is called as bands finish; ``cancel()`` returning True stops the
+    work with :class:`Cancelled`.
+    """
+    t0 = time.perf_counter()
+    W = sp.csr_matrix(W, dtype=np.float64)
+    A = np.asarray(A, dtype=np.float64)
+    n = W.shape[0]
+    if n < 2:
+        raise SolverError("need at least two vertices")
+    report = SolveReport(method="", k=k)
+    if k > n:
+        report.warnings.append(f"k={k} exceeds the {n} vertices; computing all {n}")
+        k = n
+    report.k = k
+    total_area = float(A.sum())
+    An = A / total_area  # unit area: eigenvalues mu = lambda * area
+    progress = progress or (lambda stage, fraction: None)
+
+    with threadpool_limits(1):
+        if n <= DENSE_LIMIT or k > n - 3:
+            report.method = "dense (LAPACK)"
+            mu, phi = _dense(W, An, k)
+        else:
+            report.method = "band-by-band shift-invert (SuperLU)"
+            mu, phi = _bands(W, An, k, tol, band_size, workers, progress, cancel, report)
+        evals = mu / total_area
+        evecs = phi / np.sqrt(total_area)
+        _check(W, A, evals, evecs, report)
+    report.seconds = time.perf_counter() - t0
+    progress("eigensolver", 1.0)
+    return evals, evecs, report
+
+
+def _dense(W, An, k):
+    vals, vecs = sla.eigh(W.toarray(), np.diag(An), subset_by_index=[0, k - 1])
+    return vals, vecs
+
+
+def _bands(W, An, k, tol, band_size, workers, progress, cancel, report):
+    n = W.shape[0]
+    scale = max(abs(W.diagonal()).max() / An.min(), 1.0) * 1e-6
+    overlap = max(4, band_size // 5)
+    if cancel is not None and cancel():
+        raise Cancelled("computation cancelled")
+    first = _solve_band(W, An, -1e-8, min(k + overlap, band_size + overlap), tol, scale, cancel)
+    bands = [first]
+    progress("eigensolver", min(1.0, len(first.evals) / k))
+    if len(first.evals) >= k + overlap:
+        return _finish(W, An, bands, k, tol, scale, cancel, report)
+
+    # counting function from band 0 (Weyl: linear in lambda) places the other shifts up front;
+    # band j covers about [start_j, start_j + band_size) in eigenvalue index, overlapping by `overlap`
+    found = len(first.evals)
+    slope = found / max(first.evals[-1], 1e-12)
+    shifts = []
+    start = found - overlap
+    while _count_below(bands, first.upper) < k and start + overlap < k + overlap:
+        shifts.append((start + band_size / 2) / slope)
+        start += band_size - overlap
+
+    n_workers = workers if workers is not None else min(2, os.cpu_count() or 1)
+    parallel = n_workers > 1 and n >= PARALLEL_MIN_VERTICES and len(shifts) > 1
+    report.workers = n_workers if parallel else 1
+    pool = event = None
+    if parallel:
+        # fork is cheap but unsafe beside other threads (the window computes in a worker thread)
+        ctx = mp.get_context("fork" if threading.active_count() == 1 else "spawn")
+        event = ctx.Event()
+        pool = ProcessPoolExecutor(n_workers, mp_context=ctx, initializer=_worker_init,
+                                   initargs=(W, An, tol, scale, event))
+
+    def report_progress():
+        progress("eigensolver", min(0.99, _count_below(bands, _contiguous_upper(bands)) / k))
+
+    try:
+        todo = shifts
+        while todo:
+            if pool is not None:
+                pending = {pool.submit(_worker_band, s, band_size) for s in todo}
+                while pending:
+                    done, pending = wait(pending, timeout=0.1, return_when=FIRST_COMPLETED)
+                    if cancel is not None and cancel():
+                        event.set()
+                        raise Cancelled("computation cancelled")
+                    for fut in done:
+                        bands.append(fut.result())
+                        report_progress()
+            else:
+                for s in todo:
+                    bands.append(_solve_band(W, An, s, band_size, tol, scale, cancel))
+                    report_progress()
+            todo = _next_shifts(bands, k, band_size, overlap)
+            if len(bands) > 3 * len(shifts) + 8:
+                raise SolverError("band-by-band solver could not cover the spectrum (gaps remain)")
+    except (Cancelled, SolverError):
+        raise
+    except Exception as exc:  # a worker died or ARPACK raised something unexpected
+        raise SolverError(f"eigensolver failed: {type(exc).__name__}: {exc}") from None
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
+    report.shifts = [float(b.sigma) for b in sorted(bands, key=lambda b: b.sigma)]
+    return _finish(W, An, bands, k, tol, scale, cancel, report)
+
+
+def _sorted_intervals(bands):
+    return sorted(((b.lower, b.upper) for b in bands), key=lambda iv: iv[0])
+
+
+def _contiguous_upper(bands) -> float:
+    """Top of the certified range that starts at the bottom of the spectrum."""
+    ivs = _sorted_intervals(bands)
+    hi = ivs[0][1]
+    for lo, up in ivs[1:]:
+        if lo > hi:
+            break
+        hi = max(hi, up)
+    return hi
+
+
+def _next_shifts(bands, k: int, band_size: int, overlap: int) -> list[float]:
+    """Shifts for new bands: one inside each gap between certified intervals, else one above."""
+    ivs = _sorted_intervals(bands)
+    shifts = []
+    hi = ivs[0][1]
+    for lo, up in ivs[1:]:
+        if lo > hi:
+            shifts.append(0.5 * (lo + hi))
+        hi = max(hi, up)
+    if shifts:
+        return shifts
+    if _count_below(bands, hi) >= k:
+        return []
+    top = max(bands, key=lambda b: b.upper)
+    spacing = max((top.evals[-1] - top.evals[0]) / max(len(top.evals) - 1, 1), 1e-12)
+    return [hi + (band_size / 2 - overlap) * spacing]
+
+
+def _count_below(bands, hi: float) -> int:
+    ordered = sorted(bands, key=lambda b: b.sigma)
+    cuts = _cuts(ordered)
+    return sum(int(((b.evals >= lo) & (b.evals < up) & (b.evals < hi)).sum())
+               for b, (lo, up) in zip(ordered, cuts, strict=True))
+
+
+def _cuts(ordered) -> list[tuple[float, float]]:
+    """Ownership interval [lo, up) of each band (sorted by sigma): cut at the widest gap in overlaps."""
+    bounds = [-np.inf]
+    for a, b in zip(ordered[:-1], ordered[1:], strict=True):
+        lo, hi = b.lower, a.upper
+        if lo > hi:  # no overlap: the gap was refilled by another band, or this is a true gap
+            bounds.append(0.5 * (lo + hi))
+            continue
+        vals = np.concatenate([a.evals, b.evals])
+        vals = np.sort(vals[(vals > lo) & (vals < hi)])
+        pts = np.concatenate([[lo], vals, [hi]])
+        g = np.argmax(np.diff(pts))
+        bounds.append(0.5 * (pts[g] + pts[g + 1]))
+    bounds.append(np.inf)
+    return list(zip(bounds[:-1], bounds[1:], strict=True))
+
+
+def _merge(bands) -> tuple[np.ndarray, np.ndarray]:
+    """All certified eigenpairs, each band contributing the ones it owns, ascending."""
+    ordered = sorted(bands, key=lambda b: b.sigma)
+    vals, vecs = [], []
+    for b, (lo, up) in zip(ordered, _cuts(ordered), strict=True):
+        sel = (b.evals >= lo) & (b.evals < up) & (b.evals > b.lower) & (b.evals < b.upper)
+        vals.append(b.evals[sel])
+        vecs.append(b.evecs[:, sel])
+    mu = np.concatenate(vals)
+    order = np.argsort(mu, kind="stable")
+    return mu[order], np.concatenate(vecs, axis=1)[:, order]
+
+
+def _inertia_mismatch(bands, mu: np.ndarray, k: int):
+    """First shift where Sylvester's count disagrees with the eigenvalues found below it.
+
+    Returns (previous shift, shift, missing count) or None when every checked shift agrees.
+    """
+    top = mu[k - 1] if len(mu) >= k else np.inf
+    prev = 0.0
+    for b in sorted(bands, key=lambda b: b.sigma):
+        if b.negative_pivots is None or b.sigma <= 0:
+            continue
+        if b.sigma > top and len(mu) >= k:
+            break
+        delta = b.negative_pivots - int((mu < b.sigma).sum())
+        if delta != 0:
+            return prev, b.sigma, delta
+        prev = b.sigma
+    return None
+
+
+def _finish(W, An, bands, k, tol, scale, cancel, report):
+    """Merge the bands, then prove completeness by inertia, recovering skipped repeated copies."""
+    mu, phi = _merge(bands)
+    for _ in range(8):
+        bad = _inertia_mismatch(bands, mu, k)
+        if bad is None:
+            break
+        lo, sigma, missing = bad
+        if missing < 0:
+            raise SolverError(
+                f"completeness check failed below sigma={sigma:.6g}: {-missing} eigenvalues "
+                "counted twice"
+            )
+        # deflate what is known around sigma; the missing copies are then the nearest ones
+        width = sigma - lo
+        near = (mu > lo - width) & (mu < sigma + width)
+        extra = _solve_band(W, An, sigma, missing + 6, tol, scale, cancel, seed=len(bands),
+                            deflate=phi[:, near])
+        new = (extra.evals > lo) & (extra.evals < sigma)
+        if not new.any():
+            break
+        report.warnings.append(
+            f"recovered {int(new.sum())} repeated eigenvalue(s) below sigma={sigma:.4g} by deflation"
+        )
+        mu = np.concatenate([mu, extra.evals[new]])
+        phi = np.concatenate([phi, extra.evecs[:, new]], axis=1)
+        order = np.argsort(mu, kind="stable")
+        mu, phi = mu[order], phi[:, order]
+    bad = _inertia_mismatch(bands, mu, k)
+    if bad is not None:
+        raise SolverError(
+            f"completeness check failed at sigma={bad[1]:.6g}: {bad[2]} eigenvalue(s) missing "
+            "(inertia count)"
+        )
+    if len(mu) < k:
+        raise SolverError(f"only {len(mu)} of {k} eigenpairs were found")
+    report.bands = len(bands)
+    return mu[:k], phi[:, :k]
+
+
+def _check(W, A, evals, evecs, report: SolveReport) -> None:
+    """Residual and A-orthonormality checks; makes Φᵀ A Φ = I exact; raises on a failed solve."""
+    if not (np.isfinite(evals).all() and np.isfinite(evecs).all()):
+        raise SolverError("the eigensolver returned NaN or infinite values")
+    G = evecs.T @ (A[:, None] * evecs)
+    err = float(np.abs(G - np.eye(len(evals))).max())
+    report.orthonormality_error = err
+    if err > 1e-3:
+        raise SolverError(f"eigenvectors are far from A-orthonormal (max |PhiT A Phi - I| = {err:.2e})")
+    if err > 1e-10:  # one Cholesky A-orthonormalisation makes it exact (n k^2 flops)
+        L = np.linalg.cholesky(G)
+        evecs[:] = sla.solve_triangular(L, evecs.T, lower=True).T
+    Wphi = W @ evecs
+    Aphi = A[:, None] * evecs
+    r = np.linalg.norm(Wphi - Aphi * evals, axis=0)
+    lam_k = max(abs(evals[-1]), 1e-300)
+    zero = np.abs(evals) < ZERO_MODE_RATIO * lam_k
+    denom = np.where(zero, abs(W).sum(axis=1).max() * np.linalg.norm(evecs, axis=0),
+                     np.abs(evals) * np.linalg.norm(Aphi, axis=0))
+    rel = r / np.maximum(denom, 1e-300)
+    report.max_residual = float(rel.max())
+    report.zero_modes = int(zero.sum())
+    if report.max_residual > RESIDUAL_LIMIT:
+        worst = int(np.argmax(rel))
+        raise SolverError(
+            f"eigenpair {worst} did not converge: relative residual {rel[worst]:.2e} "
+            f"(limit {RESIDUAL_LIMIT:.0e})"
+        )

@@ -1,0 +1,162 @@
+"""The Heat Kernel Signature and its distance (paper §§3–5).
+
+- HKS, Eq. 4: kₜ(x,x) = Σᵢ e^{−λᵢt} φᵢ(x)², with Φᵀ A Φ = I.
+- Heat trace: H(t) = Σᵢ e^{−λᵢt} = ∫ kₜ(x,x) dx.
+- Scaled HKS (§5): kₜ(x,x) / H(t), whose integral over the surface is one at every t.
+- Times (§5): T samples uniform in log t over [4 ln 10 / λ_k, 4 ln 10 / λ₂], λ₂ the first non-zero
+  eigenvalue. Signatures of different shapes are comparable only on common times: pass the same
+  ``times`` to every shape.
+- Distance, Eq. 6: d[t1,t2](x,x') = (∫_{t1}^{t2} (s(x,t) − s(x',t))² d log t)^{1/2}, s the scaled HKS.
+  Quadrature: the rectangle rule on the uniform log-t grid, d² ≈ Σⱼ Δ · (s(x,tⱼ) − s(x',tⱼ))²
+  over the samples tⱼ in [t1, t2], Δ the log-t step. The paper's plain L2 norm of the sampled
+  vectors is ours divided by √Δ; ours does not change with the number of samples, so one threshold
+  means the same thing at T = 50 and T = 200.
+
+Underflow: every exponential is taken relative to the smallest eigenvalue used, e^{−(λᵢ−λ_ref)t};
+the factor e^{−λ_ref t} cancels in the scaled HKS and is applied to raw values at the end (the
+authors multiply by e^{λ₂t} for the same reason).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hks_viewer.core.errors import MeshError
+
+LN10x4 = 4.0 * np.log(10.0)
+
+
+def log_times(tmin: float, tmax: float, n_times: int) -> np.ndarray:
+    """``n_times`` samples uniform in log t over [tmin, tmax]."""
+    if not (0 < tmin < tmax) or not np.isfinite(tmax):
+        raise ValueError(f"need 0 < tmin < tmax, got tmin={tmin!r}, tmax={tmax!r}")
+    if n_times < 2:
+        raise ValueError("need at least two times")
+    return np.geomspace(tmin, tmax, n_times)
+
+
+def paper_times(evals: np.ndarray, n_times: int = 100, zero_modes: int | None = None) -> np.ndarray:
+    """The paper's rule: [4 ln 10 / λ_k, 4 ln 10 / λ₂], λ₂ the first non-zero eigenvalue."""
+    from hks_viewer.core.spectrum import count_zero_modes
+
+    z = count_zero_modes(evals) if zero_modes is None else zero_modes
+    nonzero = np.asarray(evals)[z:]
+    if len(nonzero) < 2:
+        raise MeshError("need at least two non-zero eigenvalues for the time range: increase k")
+    return log_times(LN10x4 / nonzero[-1], LN10x4 / nonzero[0], n_times)
+
+
+def log_step(times: np.ndarray) -> float:
+    """Δ log t of a uniform log-t grid (checked)."""
+    lt = np.log(np.asarray(times, float))
+    steps = np.diff(lt)
+    if len(steps) == 0:
+        return 1.0
+    if np.ptp(steps) > 1e-6 * abs(steps.mean()):
+        raise ValueError("times must be uniform in log t")
+    return float(steps.mean())
+
+
+def _used(evals: np.ndarray, evecs: np.ndarray, drop_constant: bool):
+    """The eigenpairs a signature uses; the authors' option drops the constant (first) pair."""
+    if drop_constant:
+        from hks_viewer.core.spectrum import count_zero_modes
+
+        z = max(count_zero_modes(evals), 1)
+        return evals[z:], evecs[:, z:]
+    return evals, evecs
+
+
+def heat_trace(evals: np.ndarray, times: np.ndarray, drop_constant: bool = False) -> np.ndarray:
+    """H(t) = Σᵢ e^{−λᵢt} at each time, (T,)."""
+    lam, _ = _used(np.asarray(evals), np.zeros((0, len(evals))), drop_constant)
+    return np.exp(-np.outer(lam, np.asarray(times, float))).sum(axis=0)
+
+
+def hks(
+    evals: np.ndarray,
+    evecs: np.ndarray,
+    times: np.ndarray,
+    scaled: bool = False,
+    drop_constant: bool = False,
+) -> np.ndarray:
+    """kₜ(x,x) for every vertex and time, (n, T), in one BLAS product (Φ∘Φ) · e^{−λ tᵀ}.
+
+    ``scaled`` divides by the heat trace H(t) (§5).
+    """
+    lam, phi = _used(np.asarray(evals, float), np.asarray(evecs), drop_constant)
+    times = np.atleast_1d(np.asarray(times, float))
+    ref = lam[0]
+    decay = np.exp(-np.outer(lam - ref, times))  # (k, T), never underflows to all-zero
+    values = (phi * phi) @ decay
+    if scaled:
+        return values / decay.sum(axis=0)
+    return values * np.exp(-ref * times)
+
+
+class SignatureField:
+    """Per-mesh store for the interactive path: Φ∘Φ and the scaled-HKS block, queried cheaply.
+
+    Built once per spectrum and set of times (geometry-central's "compute once, query often"):
+    a slider move costs one (n, k) · (k,) product (:meth:`at`), a pick one (n, T) · (T,) product
+    (:meth:`distance_from`); neither touches the eigenvectors again.
+    """
+
+    def __init__(self, evals: np.ndarray, evecs: np.ndarray, times: np.ndarray,
+                 drop_constant: bool = False):
+        lam, phi = _used(np.asarray(evals, float), np.asarray(evecs), drop_constant)
+        self.evals = lam
+        self.times = np.asarray(times, float)
+        self.log_step = log_step(self.times)
+        self.phi2 = np.ascontiguousarray(phi * phi)  # (n, k)
+        self.scaled = np.ascontiguousarray(hks(lam, phi, self.times, scaled=True))  # (n, T)
+        self.trace = heat_trace(lam, self.times)
+        sq = self.scaled**2
+        self._cumsq = np.concatenate([np.zeros((len(sq), 1)), np.cumsum(sq, axis=1)], axis=1)
+
+    @property
+    def n_vertices(self) -> int:
+        return int(self.phi2.shape[0])
+
+    def at(self, t: float, scaled: bool = False) -> np.ndarray:
+        """kₜ(x,x) at any single t (not only at the samples), (n,)."""
+        w = np.exp(-(self.evals - self.evals[0]) * t)
+        values = self.phi2 @ w
+        return values / w.sum() if scaled else values * np.exp(-self.evals[0] * t)
+
+    def window(self, t1: float, t2: float) -> slice:
+        """The samples tⱼ with t1 ≤ tⱼ ≤ t2 (a contiguous slice; at least one sample)."""
+        lo, hi = min(t1, t2), max(t1, t2)
+        eps = 1e-9 * self.log_step
+        j1 = int(np.searchsorted(np.log(self.times), np.log(lo) - eps, side="left"))
+        j2 = int(np.searchsorted(np.log(self.times), np.log(hi) + eps, side="right"))
+        if j2 <= j1:  # a window between two samples: take the nearest one
+            j = int(np.argmin(np.abs(np.log(self.times) - 0.5 * (np.log(lo) + np.log(hi)))))
+            return slice(j, j + 1)
+        return slice(j1, j2)
+
+    def signature(self, vertex: int, t1: float | None = None, t2: float | None = None) -> np.ndarray:
+        """Scaled HKS of one vertex over the window (all times by default)."""
+        w = slice(None) if t1 is None else self.window(t1, t2)
+        return self.scaled[vertex, w]
+
+    def distance_from(self, vertex: int, t1: float, t2: float) -> np.ndarray:
+        """d[t1,t2](x, ·) of Eq. 6 from one vertex to every vertex, (n,)."""
+        w = self.window(t1, t2)
+        d = self.distance_to_signature(self.scaled[vertex, w], w)
+        d[vertex] = 0.0
+        return d
+
+    def distance_to_signature(self, signature: np.ndarray, w: slice) -> np.ndarray:
+        """d[t1,t2] from a scaled-HKS vector on window ``w`` (e.g. of another shape on the same
+        times) to every vertex: ‖a−b‖² = ‖a‖² + ‖b‖² − 2 a·b, one GEMV over the window."""
+        block = self.scaled[:, w]
+        sq_rows = self._cumsq[:, w.stop] - self._cumsq[:, w.start]
+        d2 = sq_rows + float(signature @ signature) - 2.0 * (block @ signature)
+        return np.sqrt(np.maximum(d2, 0.0) * self.log_step)
+
+    def norm(self, vertex: int, t1: float, t2: float) -> float:
+        """(∫ s(x,t)² d log t)^{1/2} over the window: the scale of distances from x."""
+        w = self.window(t1, t2)
+        return float(np.sqrt((self._cumsq[vertex, w.stop] - self._cumsq[vertex, w.start])
+                             * self.log_step))
