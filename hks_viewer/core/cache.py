@@ -106,7 +106,7 @@ class SpectrumCache:
     def store(self, key: str, evals: np.ndarray, evecs: np.ndarray, mass: np.ndarray,
               meta: dict) -> Path | None:
         """Write an entry atomically (temporary file + rename). Returns its path, None on failure."""
-        meta = {**meta, "k": int(len(evals)), "n_vertices": int(evecs.shape[0]),
+        meta = {**meta, "k": len(evals), "n_vertices": int(evecs.shape[0]),
                 "format": FORMAT_VERSION, "created": time.time()}
         try:
             self.folder.mkdir(parents=True, exist_ok=True)

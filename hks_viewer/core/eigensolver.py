@@ -21,6 +21,7 @@ scale) and eigenpairs are scaled back. Small problems (n ≤ ``DENSE_LIMIT``) us
 
 from __future__ import annotations
 
+import itertools
 import multiprocessing as mp
 import os
 import threading
@@ -358,7 +359,7 @@ def _count_below(bands, hi: float) -> int:
 def _cuts(ordered) -> list[tuple[float, float]]:
     """Ownership interval [lo, up) of each band (sorted by sigma): cut at the widest gap in overlaps."""
     bounds = [-np.inf]
-    for a, b in zip(ordered[:-1], ordered[1:], strict=True):
+    for a, b in itertools.pairwise(ordered):
         lo, hi = b.lower, a.upper
         if lo > hi:  # no overlap: the gap was refilled by another band, or this is a true gap
             bounds.append(0.5 * (lo + hi))
@@ -369,7 +370,7 @@ def _cuts(ordered) -> list[tuple[float, float]]:
         g = np.argmax(np.diff(pts))
         bounds.append(0.5 * (pts[g] + pts[g + 1]))
     bounds.append(np.inf)
-    return list(zip(bounds[:-1], bounds[1:], strict=True))
+    return list(itertools.pairwise(bounds))
 
 
 def _merge(bands) -> tuple[np.ndarray, np.ndarray]:

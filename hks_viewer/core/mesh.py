@@ -122,7 +122,8 @@ def _read_obj(path: Path) -> tuple[np.ndarray, np.ndarray, int]:
     tris: list[tuple[int, int, int]] = []
     n_polygons = 0
     with open(path, encoding="utf-8", errors="replace") as fh:
-        for line in fh:
+        text = fh.read().replace("\\\r\n", " ").replace("\\\n", " ")  # line continuations
+        for line in text.splitlines():
             if line.startswith("v "):
                 verts.append(line.split()[1:4])
             elif line.startswith("f "):

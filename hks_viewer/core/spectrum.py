@@ -21,7 +21,12 @@ from hks_viewer.core.eigensolver import ZERO_MODE_RATIO, CancelFn, ProgressFn, s
 from hks_viewer.core.errors import MeshError
 from hks_viewer.core.laplacian import DEFAULT_PARAMS, build_operator
 from hks_viewer.core.mesh import Mesh, submesh
-from hks_viewer.core.topology import boundary_vertex_mask, vertex_components
+from hks_viewer.core.topology import (
+    boundary_vertex_mask,
+    edge_face_counts,
+    nonmanifold_vertices,
+    vertex_components,
+)
 
 BOUNDARIES = ("neumann", "dirichlet")
 COMPONENT_POLICIES = ("all", "largest")
@@ -45,7 +50,7 @@ class Spectrum:
 
     @property
     def k(self) -> int:
-        return int(len(self.evals))
+        return len(self.evals)
 
     @property
     def n_vertices(self) -> int:
@@ -109,6 +114,12 @@ def compute_spectrum(
         else:
             notes.append(f"{n_pieces} pieces: the spectrum is the union of theirs "
                          f"({n_pieces} zero eigenvalues under Neumann)")
+
+    if laplacian != "robust" and not mesh.is_point_cloud:
+        faces = mesh.faces
+        _edges, counts = edge_face_counts(faces)
+        if (counts > 2).any() or nonmanifold_vertices(faces, mesh.n_vertices).any():
+            notes.append("non-manifold mesh: the 'robust' Laplacian is the safer operator here")
 
     full_params = {**DEFAULT_PARAMS[laplacian], **(params or {})}
     if mesh.is_point_cloud:

@@ -1,0 +1,1 @@
+"""Session state of the window (meshes, spectra, picks, t-range, view): plain Python, no widgets."""
