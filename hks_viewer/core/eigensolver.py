@@ -45,7 +45,7 @@ RESIDUAL_LIMIT = 1e-6
 #: Eigenvalues below this fraction of λ_k count as zero modes (one per piece, Neumann).
 ZERO_MODE_RATIO = 1e-9
 #: Below this many vertices the bands run in this process (worker start-up would not pay off).
-PARALLEL_MIN_VERTICES = 20_000
+PARALLEL_MIN_VERTICES = 8_000
 
 ProgressFn = Callable[[str, float], None]
 CancelFn = Callable[[], bool]
@@ -119,9 +119,11 @@ def _factor_near(W, A, sigma: float, scale: float) -> ShiftedFactor:
 
 @dataclass
 class Band:
+    """One shift's eigenpairs and the interval it certifies complete."""
+
     sigma: float
     evals: np.ndarray
-    evecs: np.ndarray
+    evecs: np.ndarray | None
     negative_pivots: int | None
     lower: float  # every eigenvalue in (lower, upper) is in this band
     upper: float
@@ -203,7 +205,7 @@ def solve_eigenpairs(
     A: np.ndarray,
     k: int,
     tol: float = 1e-10,
-    band_size: int = BAND_SIZE,
+    band_size: int | None = None,
     workers: int | None = None,
     progress: ProgressFn | None = None,
     cancel: CancelFn | None = None,
@@ -249,47 +251,80 @@ def _dense(W, An, k):
     return vals, vecs
 
 
+def default_band_size(n: int) -> int:
+    """Eigenpairs per band. Measured here: 50 is best to ~50k vertices; beyond, the factor fills in
+    (a solve costs more) and 80 a band was 25 % cheaper per eigenpair at 100k."""
+    return BAND_SIZE if n < 50_000 else 80
+
+
+def _band_layout(k: int, preferred: int, workers: int) -> tuple[int, int, int]:
+    """(bands, eigenpairs a band, overlap) covering k: a multiple of the workers when that keeps
+    bands within 1.25 × the preferred size, so that no process idles in the last round."""
+    overlap = max(4, preferred // 5)
+    n_bands = max(1, int(np.ceil(k / (preferred - overlap))))
+    if workers > 1 and n_bands > workers:
+        down = workers * (n_bands // workers)
+        n_bands = down if int(np.ceil(k / down)) + overlap <= 1.25 * preferred else (
+            workers * int(np.ceil(n_bands / workers)))
+    return n_bands, int(np.ceil(k / n_bands)) + overlap, overlap
+
+
+def _plan_shifts(W, An, k: int, n_bands: int, size: int, overlap: int,
+                 scale: float) -> list[tuple[float, int]]:
+    """(shift, eigenpairs) of every band, planned before any band runs.
+
+    Band j covers about eigenvalue indices [j (size − overlap), j (size − overlap) + size). The
+    counting function is modelled as N(μ) ≈ z + c·μ (Weyl's law on a surface, z the number of
+    pieces); c comes from Sylvester's count at one probe shift (a factorisation, no eigensolve).
+    """
+    from scipy.sparse.csgraph import connected_components
+
+    plan = [(-1e-8, size)]
+    if n_bands == 1:
+        return plan
+    z = connected_components(W, directed=False)[0]
+    probe = 4.0 * np.pi * (k + overlap)  # Weyl for unit area: N(μ) ≈ μ / 4π
+    count = _factor_near(W, An, probe, scale).negative_pivots
+    slope = (count - z) / probe if count is not None and count > z + 10 else 1.0 / (4.0 * np.pi)
+    for j in range(1, n_bands):
+        centre = j * (size - overlap) + size / 2
+        plan.append((max(centre - z, 1.0) / slope, size))
+    return plan
+
+
 def _bands(W, An, k, tol, band_size, workers, progress, cancel, report):
     n = W.shape[0]
     scale = max(abs(W.diagonal()).max() / An.min(), 1.0) * 1e-6
-    overlap = max(4, band_size // 5)
     if cancel is not None and cancel():
         raise Cancelled("computation cancelled")
-    first = _solve_band(W, An, -1e-8, min(k + overlap, band_size + overlap), tol, scale, cancel)
-    bands = [first]
-    progress("eigensolver", min(1.0, len(first.evals) / k))
-    if len(first.evals) >= k + overlap:
-        return _finish(W, An, bands, k, tol, scale, cancel, report)
-
-    # counting function from band 0 (Weyl: linear in lambda) places the other shifts up front;
-    # band j covers about [start_j, start_j + band_size) in eigenvalue index, overlapping by `overlap`
-    found = len(first.evals)
-    slope = found / max(first.evals[-1], 1e-12)
-    shifts = []
-    start = found - overlap
-    while _count_below(bands, first.upper) < k and start + overlap < k + overlap:
-        shifts.append((start + band_size / 2) / slope)
-        start += band_size - overlap
-
     n_workers = workers if workers is not None else min(2, os.cpu_count() or 1)
-    parallel = n_workers > 1 and n >= PARALLEL_MIN_VERTICES and len(shifts) > 1
+    parallel = n_workers > 1 and n >= PARALLEL_MIN_VERTICES
+    n_bands, size, overlap = _band_layout(k, band_size or default_band_size(n),
+                                          n_workers if parallel else 1)
+    parallel = parallel and n_bands > 1
     report.workers = n_workers if parallel else 1
     pool = event = None
-    if parallel:
-        # fork is cheap but unsafe beside other threads (the window computes in a worker thread)
-        ctx = mp.get_context("fork" if threading.active_count() == 1 else "spawn")
-        event = ctx.Event()
-        pool = ProcessPoolExecutor(n_workers, mp_context=ctx, initializer=_worker_init,
-                                   initargs=(W, An, tol, scale, event))
+    bands: list[Band] = []
 
     def report_progress():
         progress("eigensolver", min(0.99, _count_below(bands, _contiguous_upper(bands)) / k))
 
     try:
-        todo = shifts
-        while todo:
+        if parallel:
+            # fork is cheap but unsafe beside other threads (the window computes in a worker thread)
+            ctx = mp.get_context("fork" if threading.active_count() == 1 else "spawn")
+            event = ctx.Event()
+            pool = ProcessPoolExecutor(n_workers, mp_context=ctx, initializer=_worker_init,
+                                       initargs=(W, An, tol, scale, event))
+            pending = {pool.submit(_worker_band, -1e-8, size)}
+            todo = _plan_shifts(W, An, k, n_bands, size, overlap, scale)[1:]  # beside band 0
+        else:
+            todo = _plan_shifts(W, An, k, n_bands, size, overlap, scale)
+            pending = set()
+        while todo or pending:
             if pool is not None:
-                pending = {pool.submit(_worker_band, s, band_size) for s in todo}
+                pending |= {pool.submit(_worker_band, s, nev) for s, nev in todo}
+                todo = []
                 while pending:
                     done, pending = wait(pending, timeout=0.1, return_when=FIRST_COMPLETED)
                     if cancel is not None and cancel():
@@ -299,11 +334,12 @@ def _bands(W, An, k, tol, band_size, workers, progress, cancel, report):
                         bands.append(fut.result())
                         report_progress()
             else:
-                for s in todo:
-                    bands.append(_solve_band(W, An, s, band_size, tol, scale, cancel))
+                for s, nev in todo:
+                    bands.append(_solve_band(W, An, s, nev, tol, scale, cancel))
                     report_progress()
-            todo = _next_shifts(bands, k, band_size, overlap)
-            if len(bands) > 3 * len(shifts) + 8:
+                todo = []
+            todo = [(s, size) for s in _next_shifts(bands, k, size, overlap)]
+            if len(bands) > 2 * n_bands + 12:
                 raise SolverError("band-by-band solver could not cover the spectrum (gaps remain)")
     except (Cancelled, SolverError):
         raise
@@ -376,14 +412,21 @@ def _cuts(ordered) -> list[tuple[float, float]]:
 def _merge(bands) -> tuple[np.ndarray, np.ndarray]:
     """All certified eigenpairs, each band contributing the ones it owns, ascending."""
     ordered = sorted(bands, key=lambda b: b.sigma)
-    vals, vecs = [], []
+    picks = []
     for b, (lo, up) in zip(ordered, _cuts(ordered), strict=True):
         sel = (b.evals >= lo) & (b.evals < up) & (b.evals > b.lower) & (b.evals < b.upper)
-        vals.append(b.evals[sel])
-        vecs.append(b.evecs[:, sel])
-    mu = np.concatenate(vals)
+        picks.append(np.flatnonzero(sel))
+    mu = np.concatenate([b.evals[p] for b, p in zip(ordered, picks, strict=True)])
     order = np.argsort(mu, kind="stable")
-    return mu[order], np.concatenate(vecs, axis=1)[:, order]
+    phi = np.empty((ordered[0].evecs.shape[0], len(mu)))
+    column = np.empty(len(mu), np.int64)
+    column[order] = np.arange(len(mu))  # where each picked pair goes in ascending order
+    at = 0
+    for b, p in zip(ordered, picks, strict=True):
+        phi[:, column[at:at + len(p)]] = b.evecs[:, p]
+        at += len(p)
+        b.evecs = None  # free as we go (the bands hold most of the memory)
+    return mu[order], phi
 
 
 def _inertia_mismatch(bands, mu: np.ndarray, k: int):
@@ -449,22 +492,26 @@ def _check(W, A, evals, evecs, report: SolveReport) -> None:
     """Residual and A-orthonormality checks; makes Φᵀ A Φ = I exact; raises on a failed solve."""
     if not (np.isfinite(evals).all() and np.isfinite(evecs).all()):
         raise SolverError("the eigensolver returned NaN or infinite values")
-    G = evecs.T @ (A[:, None] * evecs)
-    err = float(np.abs(G - np.eye(len(evals))).max())
-    report.orthonormality_error = err
-    if err > 1e-3:
-        raise SolverError(f"eigenvectors are far from A-orthonormal (max |PhiT A Phi - I| = {err:.2e})")
-    if err > 1e-10:  # one Cholesky A-orthonormalisation makes it exact (n k^2 flops)
-        L = np.linalg.cholesky(G)
-        evecs[:] = sla.solve_triangular(L, evecs.T, lower=True).T
-    Wphi = W @ evecs
-    Aphi = A[:, None] * evecs
-    r = np.linalg.norm(Wphi - Aphi * evals, axis=0)
+    with threadpool_limits(os.cpu_count() or 1):  # the band workers are done: use every core
+        G = evecs.T @ (A[:, None] * evecs)
+        err = float(np.abs(G - np.eye(len(evals))).max())
+        report.orthonormality_error = err
+        if err > 1e-3:
+            raise SolverError(f"eigenvectors are far from A-orthonormal (max |PhiT A Phi - I| = {err:.1e})")
+        if err > 1e-10:  # one Cholesky A-orthonormalisation makes it exact (n k^2 flops)
+            L = np.linalg.cholesky(G)
+            evecs[:] = sla.solve_triangular(L, evecs.T, lower=True).T
     lam_k = max(abs(evals[-1]), 1e-300)
     zero = np.abs(evals) < ZERO_MODE_RATIO * lam_k
-    denom = np.where(zero, abs(W).sum(axis=1).max() * np.linalg.norm(evecs, axis=0),
-                     np.abs(evals) * np.linalg.norm(Aphi, axis=0))
-    rel = r / np.maximum(denom, 1e-300)
+    w_norm = abs(W).sum(axis=1).max()
+    rel = np.empty(len(evals))
+    for c in range(0, len(evals), 32):  # in column chunks: no (n, k) temporaries
+        V = evecs[:, c:c + 32]
+        AV = A[:, None] * V
+        r = np.linalg.norm(W @ V - AV * evals[c:c + 32], axis=0)
+        denom = np.where(zero[c:c + 32], w_norm * np.linalg.norm(V, axis=0),
+                         np.abs(evals[c:c + 32]) * np.linalg.norm(AV, axis=0))
+        rel[c:c + 32] = r / np.maximum(denom, 1e-300)
     report.max_residual = float(rel.max())
     report.zero_modes = int(zero.sum())
     if report.max_residual > RESIDUAL_LIMIT:
