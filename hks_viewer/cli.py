@@ -134,7 +134,8 @@ def cmd_compute(args) -> int:
     }
     if args.distance_from is not None:
         vertex = int(mesh.to_clean_ids(args.distance_from)[0])
-        field = SignatureField(spec.evals, spec.evecs, times, drop_constant=args.drop_constant)
+        field = SignatureField(spec.evals, spec.evecs, times, drop_constant=args.drop_constant,
+                               area=spec.area())
         lo, hi = args.t_range if args.t_range else (times[0], times[-1])
         out["distance"] = mesh.to_file_rows(field.distance_from(vertex, lo, hi))
         out["t_range"] = np.array([lo, hi])

@@ -11,9 +11,10 @@ import scipy.sparse as sp
 from hks_viewer.core.mesh import Mesh
 from hks_viewer.core.signature import SignatureField
 
-#: Default matching threshold: d[t1,t2](x, y) below this fraction of the signature norm of x
-#: over the window (scale-free: the same value works on any shape, window and sample count).
-DEFAULT_MATCH_RATIO = 0.05
+#: Default matching threshold on d[t1,t2](x, y) · A_M: distances in units of the mean scaled HKS
+#: (1 / area), so the same value works on any shape size and sample count. Like the paper's
+#: absolute threshold it lets matched sets only shrink as the window grows.
+DEFAULT_MATCH_THRESHOLD = 0.05
 #: Default time of feature detection, as a position in log t between tmin (0) and tmax (1).
 FEATURE_LOG_POSITION = 0.75
 
@@ -50,21 +51,21 @@ def global_point_signature(evals: np.ndarray, evecs: np.ndarray, n_zero: int) ->
 
 
 def matches(field: SignatureField, vertex: int, t1: float, t2: float,
-            ratio: float = DEFAULT_MATCH_RATIO) -> np.ndarray:
-    """Vertices within ``ratio`` × (signature norm of x) of x in d[t1,t2] (Figs. 7, 8), ascending."""
+            threshold: float = DEFAULT_MATCH_THRESHOLD) -> np.ndarray:
+    """Vertices y with d[t1,t2](x, y) · A_M ≤ threshold (Figs. 7, 8), ascending."""
     d = field.distance_from(vertex, t1, t2)
-    return np.flatnonzero(d <= ratio * field.norm(vertex, t1, t2))
+    return np.flatnonzero(d * field.area <= threshold)
 
 
 def matches_across(source: SignatureField, vertex: int, target: SignatureField, t1: float,
-                   t2: float, ratio: float = DEFAULT_MATCH_RATIO) -> np.ndarray:
+                   t2: float, threshold: float = DEFAULT_MATCH_THRESHOLD) -> np.ndarray:
     """Vertices of another shape within the threshold of x's signature; both fields must share times."""
     if len(source.times) != len(target.times) or not np.allclose(source.times, target.times):
         raise ValueError("signatures are comparable only on common times: build both fields "
                          "with the same times")
     w = source.window(t1, t2)
     d = target.distance_to_signature(source.scaled[vertex, w], w)
-    return np.flatnonzero(d <= ratio * source.norm(vertex, t1, t2))
+    return np.flatnonzero(d * source.area <= threshold)
 
 
 def two_ring(mesh: Mesh) -> sp.csr_matrix:

@@ -103,7 +103,7 @@ class SignatureField:
     """
 
     def __init__(self, evals: np.ndarray, evecs: np.ndarray, times: np.ndarray,
-                 drop_constant: bool = False):
+                 drop_constant: bool = False, area: float | None = None):
         lam, phi = _used(np.asarray(evals, float), np.asarray(evecs), drop_constant)
         self.evals = lam
         self.times = np.asarray(times, float)
@@ -111,6 +111,8 @@ class SignatureField:
         self.phi2 = np.ascontiguousarray(phi * phi)  # (n, k)
         self.scaled = np.ascontiguousarray(hks(lam, phi, self.times, scaled=True))  # (n, T)
         self.trace = heat_trace(lam, self.times)
+        # the scaled HKS integrates to one, so its typical value is 1 / area: the unit of distances
+        self.area = float(area) if area is not None else float(1.0 / self.scaled[:, 0].mean())
         sq = self.scaled**2
         self._cumsq = np.concatenate([np.zeros((len(sq), 1)), np.cumsum(sq, axis=1)], axis=1)
 
