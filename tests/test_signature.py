@@ -87,7 +87,7 @@ def test_stable_under_remeshing():
 
 
 def test_distance_properties_and_window(blob):
-    mesh, spec = blob
+    _mesh, spec = blob
     times = paper_times(spec.evals, 40)
     field = SignatureField(spec.evals, spec.evecs, times)
     t1, t2 = times[5], times[25]
@@ -161,7 +161,7 @@ def test_classical_mds_recovers_a_planar_configuration():
 
 
 def test_matching_across_shapes_needs_common_times(blob):
-    mesh, spec = blob
+    _mesh, spec = blob
     times = paper_times(spec.evals, 30)
     a = SignatureField(spec.evals, spec.evecs, times)
     b = SignatureField(spec.evals, spec.evecs, times * 1.1)
