@@ -1,33 +1,103 @@
-"""`hks-viewer [MESH ...]`: the entry point of the window.
-
-Until the Qt window lands (issue 4) this prints the health report and the spectrum summary of the
-mesh (the built-in demo shape when none is given), so the README's first command runs the program.
-"""
+"""`hks-viewer [MESH ...]`: the window, or one view rendered headless with ``--screenshot``."""
 
 from __future__ import annotations
 
-import time
+import argparse
+import sys
 
 
-def run_window(argv: list[str]) -> int:
+def _parser() -> argparse.ArgumentParser:
+    from hks_viewer.cli import _Parser
+
+    p = _Parser(prog="hks-viewer", description="Heat Kernel Signature explorer")
+    p.add_argument("mesh", nargs="*", help="mesh file (a demo shape when none is given)")
+    p.add_argument("--pick", type=int, action="append", default=[], metavar="V",
+                   help="pick a vertex (file id); repeat to pin more")
+    p.add_argument("--t-range", type=float, nargs=2, metavar=("T1", "T2"))
+    p.add_argument("--t", type=float, help="time of the k_t colour map")
+    p.add_argument("--mode", choices=("hks", "similarity", "matches", "heat", "eigen", "features"),
+                   default="hks")
+    p.add_argument("--scaled", action="store_true")
+    p.add_argument("--screenshot", metavar="OUT.png", help="render that view without a window and exit")
+    p.add_argument("--size", type=int, nargs=2, default=(1200, 900), metavar=("W", "H"))
+    p.add_argument("--state", metavar="FILE.json", help="restore a saved session")
+    p.add_argument("--k", type=int, default=100)
+    p.add_argument("--laplacian", choices=("cotan", "mesh", "robust"), default="cotan")
+    p.add_argument("--demo", default="spiky_blob", help="demo shape when no mesh is given")
+    p.add_argument("--cache-dir")
+    return p
+
+
+def _session_from(args):
     from hks_viewer.core.cache import SpectrumCache
     from hks_viewer.core.mesh import load_mesh
     from hks_viewer.core.shapes import demo_mesh
-    from hks_viewer.core.signature import SignatureField, paper_times
     from hks_viewer.core.spectrum import compute_spectrum
-    from hks_viewer.core.topology import mesh_health
+    from hks_viewer.model.session import Session, SpectrumSettings
 
-    mesh = load_mesh(argv[0]) if argv else demo_mesh()
-    print(f"{mesh.name}")
-    for line in mesh_health(mesh).lines():
-        print(f"  {line}")
-    t0 = time.perf_counter()
-    spec = compute_spectrum(mesh, k=100, cache=SpectrumCache())
-    times = paper_times(spec.evals, 100, spec.zero_modes)
-    field = SignatureField(spec.evals, spec.evecs, times)
-    print(f"  spectrum      k={spec.k}, lambda_2={spec.first_nonzero:.4g}, "
-          f"{'cache hit' if spec.cache_hit else 'computed'} in {time.perf_counter() - t0:.2f} s")
-    print(f"  HKS           {field.n_vertices} x {len(times)} samples, "
-          f"t in [{times[0]:.3g}, {times[-1]:.3g}]")
-    print("  (the interactive window arrives with issue 4; see `hks-viewer --help`)")
-    return 0
+    session = Session(settings=SpectrumSettings(laplacian=args.laplacian, k=args.k))
+    mesh = load_mesh(args.mesh[0]) if args.mesh else demo_mesh(args.demo)
+    session.set_mesh(mesh, args.mesh[0] if args.mesh else None)
+    session.set_spectrum(compute_spectrum(mesh, k=args.k, laplacian=args.laplacian,
+                                          cache=SpectrumCache(args.cache_dir)))
+    _apply_args(session, args)
+    return session
+
+
+def _apply_args(session, args) -> None:
+    if args.pick:
+        ids = session.mesh.to_clean_ids(args.pick)
+        session.picks = [int(v) for v in ids]
+        session.picks_changed.emit()
+    if args.t_range:
+        session.set_t_range(*args.t_range)
+    if args.t:
+        session.set_t(args.t)
+    session.set_view(args.mode, scaled=args.scaled)
+
+
+def run_window(argv: list[str]) -> int:
+    args = _parser().parse_args(argv)
+    if args.screenshot:
+        from hks_viewer.app.scene import render_screenshot
+
+        session = _session_from(args)
+        render_screenshot(session, args.screenshot, size=tuple(args.size))
+        print(f"wrote {args.screenshot}")
+        return 0
+    try:
+        from PyQt5.QtWidgets import QApplication
+    except ImportError:
+        print("hks-viewer: error: the window needs the GUI extras: pip install 'hks-viewer[gui]'",
+              file=sys.stderr)
+        return 2
+    import os
+
+    if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY") and \
+            os.environ.get("QT_QPA_PLATFORM") is None:
+        print("hks-viewer: error: no display (set DISPLAY, or use --screenshot OUT.png)", file=sys.stderr)
+        return 2
+    from hks_viewer.app.window import MainWindow
+    from hks_viewer.core.cache import SpectrumCache
+    from hks_viewer.core.shapes import demo_mesh
+    from hks_viewer.model.session import SpectrumSettings, load_state
+
+    app = QApplication.instance() or QApplication(sys.argv[:1])
+    window = MainWindow(SpectrumCache(args.cache_dir), SpectrumSettings(laplacian=args.laplacian, k=args.k))
+    window.show()
+    if args.state:
+        window.restore_state(load_state(args.state))
+    else:
+        if args.pick or args.t_range or args.mode != "hks":
+            window.pending_state = None
+            window._cli_args = args
+            window.session.spectrum_changed.connect(lambda: _apply_once(window))
+        window.open_mesh(args.mesh[0] if args.mesh else demo_mesh(args.demo))
+    return app.exec_()
+
+
+def _apply_once(window) -> None:
+    args = getattr(window, "_cli_args", None)
+    if args is not None:
+        window._cli_args = None
+        _apply_args(window.session, args)
