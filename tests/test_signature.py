@@ -47,10 +47,11 @@ def test_time_rule_and_underflow_safety(sphere):
 def test_value_at_any_t_matches_the_block(sphere):
     times = paper_times(sphere.evals, 20)
     field = SignatureField(sphere.evals, sphere.evecs, times)
-    np.testing.assert_allclose(field.at(times[7]), hks(sphere.evals, sphere.evecs, times)[:, 7])
+    # the interactive copies are float32: agreement to single precision
+    np.testing.assert_allclose(field.at(times[7]), hks(sphere.evals, sphere.evecs, times)[:, 7], rtol=1e-5)
     t = np.sqrt(times[7] * times[8])  # between samples
     np.testing.assert_allclose(field.at(t, scaled=True),
-                               hks(sphere.evals, sphere.evecs, [t], scaled=True)[:, 0])
+                               hks(sphere.evals, sphere.evecs, [t], scaled=True)[:, 0], rtol=1e-5)
 
 
 def test_curvature_from_small_t_expansion(sphere):
@@ -94,13 +95,13 @@ def test_distance_properties_and_window(blob):
     d0 = field.distance_from(0, t1, t2)
     assert d0[0] == 0.0 and (d0 >= 0).all()
     d7 = field.distance_from(7, t1, t2)
-    np.testing.assert_allclose(d0[7], d7[0], rtol=1e-9)
+    np.testing.assert_allclose(d0[7], d7[0], rtol=1e-5)
     # equals the rectangle rule computed directly, on exactly the samples in [t1, t2]
     w = field.window(t1, t2)
     assert (w.start, w.stop) == (5, 26)
     s = hks(spec.evals, spec.evecs, times, scaled=True)
     direct = np.sqrt(((s[:, 5:26] - s[0, 5:26]) ** 2).sum(axis=1) * np.log(times[1] / times[0]))
-    np.testing.assert_allclose(d0, direct, rtol=1e-6, atol=1e-12)
+    np.testing.assert_allclose(d0, direct, rtol=1e-4, atol=1e-6 * d0.max())
     # independent of the sample count (our quadrature)
     dense = SignatureField(spec.evals, spec.evecs, log_times(t1, t2, 200)).distance_from(0, t1, t2)
     sparse = SignatureField(spec.evals, spec.evecs, log_times(t1, t2, 50)).distance_from(0, t1, t2)

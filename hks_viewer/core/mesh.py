@@ -9,6 +9,7 @@ translate between the two numberings.
 from __future__ import annotations
 
 import os
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -77,6 +78,9 @@ class Mesh:
         Welded duplicates get copies of their vertex's value; removed vertices get ``fill``.
         """
         values = np.asarray(values)
+        if self.n_file_vertices == self.n_vertices and np.array_equal(self.file_to_clean,
+                                                                      np.arange(self.n_vertices)):
+            return values  # nothing was removed or welded: the numberings agree
         out = np.full((self.n_file_vertices, *values.shape[1:]), fill, dtype=values.dtype)
         ok = self.file_to_clean >= 0
         out[ok] = values[self.file_to_clean[ok]]
@@ -104,10 +108,28 @@ def triangle_areas(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     return 0.5 * np.linalg.norm(np.cross(p1 - p0, p2 - p0), axis=1)
 
 
+def unique_rows(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Like ``np.unique(a, axis=0, return_index=True, return_inverse=True)`` for a 2-D array, by
+    lexsort (several times faster). Returns (unique rows, first index of each, inverse)."""
+    a = np.asarray(a)
+    if len(a) == 0:
+        return a, np.zeros(0, np.int64), np.zeros(0, np.int64)
+    order = np.lexsort(a.T[::-1])
+    sorted_rows = a[order]
+    new = np.ones(len(a), bool)
+    new[1:] = (sorted_rows[1:] != sorted_rows[:-1]).any(axis=1)
+    group = np.cumsum(new) - 1
+    inverse = np.empty(len(a), np.int64)
+    inverse[order] = group
+    first = np.full(int(group[-1]) + 1, len(a), np.int64)
+    np.minimum.at(first, group, order)
+    return sorted_rows[new], first, inverse
+
+
 def unique_edges(faces: np.ndarray) -> np.ndarray:
     """The undirected edges of a triangle list, (e, 2) with e[:, 0] < e[:, 1]."""
     half = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
-    return np.unique(np.sort(half, axis=1), axis=0)
+    return unique_rows(np.sort(half, axis=1))[0]
 
 
 # --------------------------------------------------------------------------------------- reading
@@ -116,26 +138,40 @@ def unique_edges(faces: np.ndarray) -> np.ndarray:
 def _read_obj(path: Path) -> tuple[np.ndarray, np.ndarray, int]:
     """Vertices and triangles of an OBJ in the file's own `v` order (trimesh renumbers on UV seams).
 
-    Returns vertices, triangles and the number of polygons with more than three sides.
+    Returns vertices, triangles and the number of polygons with more than three sides. Files whose
+    `v` lines have three numbers and whose faces are all triangles with positive indices (the
+    common case) are parsed in bulk by numpy; anything else line by line.
     """
+    with open(path, encoding="utf-8", errors="replace") as fh:
+        text = fh.read().replace("\\\r\n", " ").replace("\\\n", " ")  # line continuations
+    lines = text.splitlines()
+    vlines = [ln[2:] for ln in lines if ln.startswith("v ")]
+    flines = [ln[2:] for ln in lines if ln.startswith("f ")]
+    try:
+        vtok = " ".join(vlines).split()
+        ftok = re.sub(r"/\S*", "", " ".join(flines)).split()
+        if len(vtok) == 3 * len(vlines) and len(ftok) == 3 * len(flines) and "-" not in "".join(ftok):
+            vertices = np.array(vtok, dtype=np.float64).reshape(-1, 3)
+            faces = np.array(ftok, dtype=np.int64).reshape(-1, 3) - 1
+            return vertices, faces, 0
+    except ValueError:
+        pass  # odd content: the careful parser below says what is wrong
     verts: list[list[str]] = []
     tris: list[tuple[int, int, int]] = []
     n_polygons = 0
-    with open(path, encoding="utf-8", errors="replace") as fh:
-        text = fh.read().replace("\\\r\n", " ").replace("\\\n", " ")  # line continuations
-        for line in text.splitlines():
-            if line.startswith("v "):
-                verts.append(line.split()[1:4])
-            elif line.startswith("f "):
-                idx = []
-                for tok in line.split()[1:]:
-                    i = int(tok.split("/", 1)[0])
-                    idx.append(i - 1 if i > 0 else len(verts) + i)
-                if len(idx) < 3:
-                    continue
-                if len(idx) > 3:
-                    n_polygons += 1
-                tris.extend((idx[0], idx[j], idx[j + 1]) for j in range(1, len(idx) - 1))
+    for line in lines:
+        if line.startswith("v "):
+            verts.append(line.split()[1:4])
+        elif line.startswith("f "):
+            idx = []
+            for tok in line.split()[1:]:
+                i = int(tok.split("/", 1)[0])
+                idx.append(i - 1 if i > 0 else len(verts) + i)
+            if len(idx) < 3:
+                continue
+            if len(idx) > 3:
+                n_polygons += 1
+            tris.extend((idx[0], idx[j], idx[j + 1]) for j in range(1, len(idx) - 1))
     if any(len(v) < 3 for v in verts):
         raise MeshError("a 'v' line has fewer than three coordinates")
     vertices = np.array(verts, dtype=np.float64).reshape(-1, 3)
@@ -226,8 +262,7 @@ def clean_mesh(
 
     # weld exact duplicates, numbering welded vertices in order of first appearance in the file
     ok_idx = np.flatnonzero(finite)
-    _, first, inverse = np.unique(vertices[ok_idx], axis=0, return_index=True, return_inverse=True)
-    inverse = inverse.ravel()
+    _, first, inverse = unique_rows(vertices[ok_idx])
     rank = np.empty(len(first), np.int64)
     rank[np.argsort(first, kind="stable")] = np.arange(len(first))
     label = np.full(n_file, -1, np.int64)
@@ -249,7 +284,7 @@ def clean_mesh(
         f = f[~flat]
         if repeated.sum() + flat.sum():
             notes.append(f"dropped {int(repeated.sum() + flat.sum())} degenerate faces")
-        _, keep = np.unique(np.sort(f, axis=1), axis=0, return_index=True)
+        _, keep, _ = unique_rows(np.sort(f, axis=1))
         if len(keep) < len(f):
             notes.append(f"dropped {len(f) - len(keep)} duplicate faces")
         f = f[np.sort(keep)]

@@ -88,7 +88,10 @@ def hks(
     times = np.atleast_1d(np.asarray(times, float))
     ref = lam[0]
     decay = np.exp(-np.outer(lam - ref, times))  # (k, T), never underflows to all-zero
-    values = (phi * phi) @ decay
+    values = np.empty((phi.shape[0], len(times)))
+    for s in range(0, phi.shape[0], 8192):  # row blocks: no (n, k) temporary
+        block = phi[s:s + 8192]
+        values[s:s + 8192] = (block * block) @ decay
     if scaled:
         return values / decay.sum(axis=0)
     return values * np.exp(-ref * times)
@@ -108,13 +111,13 @@ class SignatureField:
         self.evals = lam
         self.times = np.asarray(times, float)
         self.log_step = log_step(self.times)
-        self.phi2 = np.ascontiguousarray(phi * phi)  # (n, k)
+        # float32 copies for the queries: half the bytes to read, and the display needs no more
+        self.phi2 = np.ascontiguousarray(phi * phi, dtype=np.float32)  # (n, k)
         self.scaled = np.ascontiguousarray(hks(lam, phi, self.times, scaled=True))  # (n, T)
+        self._scaled32 = self.scaled.astype(np.float32)
         self.trace = heat_trace(lam, self.times)
         # the scaled HKS integrates to one, so its typical value is 1 / area: the unit of distances
         self.area = float(area) if area is not None else float(1.0 / self.scaled[:, 0].mean())
-        sq = self.scaled**2
-        self._cumsq = np.concatenate([np.zeros((len(sq), 1)), np.cumsum(sq, axis=1)], axis=1)
 
     @property
     def n_vertices(self) -> int:
@@ -123,7 +126,7 @@ class SignatureField:
     def at(self, t: float, scaled: bool = False) -> np.ndarray:
         """kₜ(x,x) at any single t (not only at the samples), (n,)."""
         w = np.exp(-(self.evals - self.evals[0]) * t)
-        values = self.phi2 @ w
+        values = (self.phi2 @ w.astype(np.float32)).astype(np.float64)
         return values / w.sum() if scaled else values * np.exp(-self.evals[0] * t)
 
     def window(self, t1: float, t2: float) -> slice:
@@ -151,14 +154,17 @@ class SignatureField:
 
     def distance_to_signature(self, signature: np.ndarray, w: slice) -> np.ndarray:
         """d[t1,t2] from a scaled-HKS vector on window ``w`` (e.g. of another shape on the same
-        times) to every vertex: ‖a−b‖² = ‖a‖² + ‖b‖² − 2 a·b, one GEMV over the window."""
-        block = self.scaled[:, w]
-        sq_rows = self._cumsq[:, w.stop] - self._cumsq[:, w.start]
-        d2 = sq_rows + float(signature @ signature) - 2.0 * (block @ signature)
-        return np.sqrt(np.maximum(d2, 0.0) * self.log_step)
+        times) to every vertex. Differences are taken directly (no ‖a‖² + ‖b‖² − 2a·b
+        cancellation), in row blocks that stay in cache, so the cost is one read of the window."""
+        block = self._scaled32[:, w]
+        sig = np.asarray(signature, np.float32)
+        out = np.empty(self.n_vertices)
+        for s in range(0, self.n_vertices, 4096):
+            diff = block[s:s + 4096] - sig
+            out[s:s + 4096] = np.einsum("ij,ij->i", diff, diff)
+        return np.sqrt(out * self.log_step)
 
     def norm(self, vertex: int, t1: float, t2: float) -> float:
         """(∫ s(x,t)² d log t)^{1/2} over the window: the scale of distances from x."""
-        w = self.window(t1, t2)
-        return float(np.sqrt((self._cumsq[vertex, w.stop] - self._cumsq[vertex, w.start])
-                             * self.log_step))
+        row = self.scaled[vertex, self.window(t1, t2)]
+        return float(np.sqrt((row @ row) * self.log_step))

@@ -73,6 +73,21 @@ class Spectrum:
         return float(self.mass.sum())
 
 
+def _mesh_notes(mesh: Mesh, laplacian: str, components: str) -> list[str]:
+    """What the user should know about the input: pieces, non-manifold parts."""
+    notes = []
+    if components == "all":
+        n_pieces, _ = vertex_components(mesh)
+        if n_pieces > 1:
+            notes.append(f"{n_pieces} pieces: the spectrum is the union of theirs "
+                         f"({n_pieces} zero eigenvalues under Neumann)")
+    if laplacian != "robust" and not mesh.is_point_cloud:
+        _, counts = edge_face_counts(mesh.faces)
+        if (counts > 2).any() or nonmanifold_vertices(mesh.faces, mesh.n_vertices).any():
+            notes.append("non-manifold mesh: the 'robust' Laplacian is the safer operator here")
+    return notes
+
+
 def count_zero_modes(evals: np.ndarray) -> int:
     """Number of eigenvalues below ZERO_MODE_RATIO · λ_k (never mistake a numerical zero for λ₂)."""
     if len(evals) == 0:
@@ -104,22 +119,13 @@ def compute_spectrum(
     notes: list[str] = []
     timings: dict[str, float] = {}
 
-    n_pieces, labels = vertex_components(mesh)
-    if n_pieces > 1:
-        if components == "largest":
+    if components == "largest":
+        n_pieces, labels = vertex_components(mesh)
+        if n_pieces > 1:
             big = np.argmax(np.bincount(labels))
             mesh = submesh(mesh, labels == big, f"kept the largest of {n_pieces} pieces")
             notes.append(f"{n_pieces} pieces: kept the largest ({mesh.n_vertices} vertices); "
                          "the others are marked invalid")
-        else:
-            notes.append(f"{n_pieces} pieces: the spectrum is the union of theirs "
-                         f"({n_pieces} zero eigenvalues under Neumann)")
-
-    if laplacian != "robust" and not mesh.is_point_cloud:
-        faces = mesh.faces
-        _edges, counts = edge_face_counts(faces)
-        if (counts > 2).any() or nonmanifold_vertices(faces, mesh.n_vertices).any():
-            notes.append("non-manifold mesh: the 'robust' Laplacian is the safer operator here")
 
     full_params = {**DEFAULT_PARAMS[laplacian], **(params or {})}
     if mesh.is_point_cloud:
@@ -135,8 +141,9 @@ def compute_spectrum(
             timings["cache load"] = time.perf_counter() - t0
             progress("cache", 1.0)
             return Spectrum(mesh, evals, evecs, mass, laplacian, full_params, boundary, True,
-                            timings, meta.get("solver", {}), notes + meta.get("warnings", []))
+                            timings, meta.get("solver", {}), meta.get("notes", notes))
 
+    notes += _mesh_notes(mesh, laplacian, components)  # stored with the entry: hits skip the checks
     progress("operator", 0.0)
     t0 = time.perf_counter()
     op = build_operator(mesh, laplacian, **(params or {}))
@@ -169,7 +176,7 @@ def compute_spectrum(
               "orthonormality_error": report.orthonormality_error, "zero_modes": report.zero_modes}
     if cache is not None:
         t0 = time.perf_counter()
-        cache.store(key, evals, evecs, A, {"solver": solver, "warnings": report.warnings,
+        cache.store(key, evals, evecs, A, {"solver": solver, "notes": notes,
                                            "settings": settings, "name": mesh.name})
         timings["cache write"] = time.perf_counter() - t0
     return Spectrum(mesh, evals, evecs, A, laplacian, full_params, boundary, False, timings,

@@ -11,22 +11,22 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-from hks_viewer.core.mesh import Mesh
+from hks_viewer.core.mesh import Mesh, unique_rows
 
 
 def _half_edges(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Directed half-edges (a, b), their face and undirected edge id. Returns (he, face, edge_id)."""
     he = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
     face = np.tile(np.arange(len(faces)), 3)
-    _, edge_id = np.unique(np.sort(he, axis=1), axis=0, return_inverse=True)
-    return he, face, edge_id.ravel()
+    _, _, edge_id = unique_rows(np.sort(he, axis=1))
+    return he, face, edge_id
 
 
 def edge_face_counts(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Undirected edges (e, 2) and how many faces hold each, (e,)."""
     he = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
-    edges, counts = np.unique(he, axis=0, return_counts=True)
-    return edges, counts
+    edges, _, inverse = unique_rows(he)
+    return edges, np.bincount(inverse, minlength=len(edges))
 
 
 def boundary_vertex_mask(mesh: Mesh) -> np.ndarray:
