@@ -101,9 +101,9 @@ def main() -> int:
         t1, t2 = float(times[0]), float(times[len(times) // 2])
         w = field.window(t1, t2)
         with threadpool_limits(args.threads):
-            at_ms = median_ms(lambda: field.at(t_mid))
-            d_ms = median_ms(lambda: field.distance_from(0, t1, t2))
-            m_ms = median_ms(lambda: analysis.matches(field, 0, t1, t2))
+            at_ms = median_ms(lambda f=field, t=t_mid: f.at(t))
+            d_ms = median_ms(lambda f=field, a=t1, b=t2: f.distance_from(0, a, b))
+            m_ms = median_ms(lambda f=field, a=t1, b=t2: analysis.matches(f, 0, a, b))
         at_floor = field.phi2.nbytes / bw / 1e6
         d_bytes = field._scaled32[:, w].nbytes + 8 * field.n_vertices
         d_floor = d_bytes / bw / 1e6
