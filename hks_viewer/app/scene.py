@@ -76,6 +76,7 @@ class SurfaceScene:
             lut.SetScaleToLinear()
         self.actor.mapper.scalar_range = clim
         self.scalar_bar.SetTitle(session.scalar_label())
+        self.scalar_bar.SetVisibility(session.view != "matches")  # two colours need no bar
         self._set_markers(session)
         self._set_features(session)
         if hasattr(self._title, "SetInput"):

@@ -15,6 +15,7 @@ import vtk
 from PyQt5.QtCore import QEvent, QSettings, Qt, QTimer
 from PyQt5.QtGui import QKeySequence
 from PyQt5.QtWidgets import (
+    QAbstractSpinBox,
     QAction,
     QCheckBox,
     QComboBox,
@@ -225,15 +226,20 @@ class MainWindow(QMainWindow):
         layout.addWidget(spec_box)
         layout.addStretch(1)
 
+        for spin in panel.findChildren(QAbstractSpinBox):  # their size hints follow huge ranges
+            spin.setMinimumWidth(70)
+            spin.setMaximumWidth(160)
         scroll = QScrollArea()
         scroll.setWidget(panel)
         scroll.setWidgetResizable(True)
-        scroll.setMinimumWidth(380)
+        scroll.setMinimumWidth(420)
+        scroll.setHorizontalScrollBarPolicy(Qt.ScrollBarAlwaysOff)
         dock = QDockWidget("Controls", self)
         dock.setObjectName("controls")
         dock.setWidget(scroll)
         dock.setFeatures(QDockWidget.DockWidgetMovable | QDockWidget.DockWidgetFloatable)
         self.addDockWidget(Qt.RightDockWidgetArea, dock)
+        self.controls_dock = dock
 
     def _build_plot(self) -> None:
         pg.setConfigOptions(antialias=True, background="w", foreground="k")
@@ -242,7 +248,7 @@ class MainWindow(QMainWindow):
         self.plot.setLabel("left", "scaled HKS · area")
         self.plot.showGrid(x=True, y=True, alpha=0.3)
         self.legend = self.plot.addLegend(offset=(-10, 10))
-        self.region = pg.LinearRegionItem(brush=pg.mkBrush(120, 120, 255, 50))
+        self.region = pg.LinearRegionItem(brush=pg.mkBrush(120, 120, 255, 40))
         self.region.setZValue(-10)
         self.region.sigRegionChanged.connect(self._on_region_dragged)
         self.plot.addItem(self.region)
@@ -255,6 +261,7 @@ class MainWindow(QMainWindow):
         dock.setWidget(self.plot)
         dock.setFeatures(QDockWidget.DockWidgetMovable | QDockWidget.DockWidgetFloatable)
         self.addDockWidget(Qt.BottomDockWidgetArea, dock)
+        self.plot_dock = dock
 
     def _build_status(self) -> None:
         self.status_label = QLabel("")
@@ -758,6 +765,13 @@ class MainWindow(QMainWindow):
         if state.get("camera"):
             apply_camera(self.plotter, state["camera"])
         self._recolour_now()
+
+    def showEvent(self, event) -> None:
+        super().showEvent(event)
+        if not getattr(self, "_sized", False):  # the 3-D view gets most of the window
+            self._sized = True
+            self.resizeDocks([self.plot_dock], [max(220, self.height() // 4)], Qt.Vertical)
+            self.resizeDocks([self.controls_dock], [440], Qt.Horizontal)
 
     def closeEvent(self, event) -> None:
         self._play_timer.stop()
