@@ -151,3 +151,23 @@ def test_progress_reaches_one():
     seen = []
     eigensolver.solve_eigenpairs(op.stiffness, op.mass, 60, progress=lambda s, f: seen.append(f))
     assert seen[-1] == 1.0 and all(0 <= x <= 1 for x in seen)
+
+
+def test_bands_from_a_non_main_thread_use_spawned_workers(monkeypatch):
+    """The window computes in a Qt thread: forking there is unsafe, so spawned workers are used."""
+    import threading
+
+    monkeypatch.setattr(eigensolver, "DENSE_LIMIT", 100)
+    monkeypatch.setattr(eigensolver, "PARALLEL_SPAWN_MIN_VERTICES", 100)
+    op = build_operator(clean_mesh(*icosphere(4)))
+    out = {}
+
+    def run():
+        out["result"] = eigensolver.solve_eigenpairs(op.stiffness, op.mass, 120, band_size=40, workers=2)
+
+    t = threading.Thread(target=run)
+    t.start()
+    t.join(120)
+    evals, _, report = out["result"]
+    assert report.workers == 2
+    np.testing.assert_allclose(evals[1:4], 2.0, rtol=0.01)  # l = 1 on the unit sphere

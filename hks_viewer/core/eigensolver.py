@@ -46,6 +46,7 @@ RESIDUAL_LIMIT = 1e-6
 ZERO_MODE_RATIO = 1e-9
 #: Below this many vertices the bands run in this process (worker start-up would not pay off).
 PARALLEL_MIN_VERTICES = 8_000
+PARALLEL_SPAWN_MIN_VERTICES = 40_000
 
 ProgressFn = Callable[[str, float], None]
 CancelFn = Callable[[], bool]
@@ -64,29 +65,54 @@ class SolveReport:
     max_residual: float = 0.0
     orthonormality_error: float = 0.0
     zero_modes: int = 0
+    ordering: str = ""
     warnings: list[str] = field(default_factory=list)
 
 
 # ------------------------------------------------------------------------------ factorisation
 
 
+def fill_reducing_order(W: sp.spmatrix) -> tuple[np.ndarray, str]:
+    """A symmetric fill-reducing vertex order for W − σA (the same for every σ), and its name.
+
+    METIS nested dissection (pymetis) where installed: on a 100k-vertex surface it halved the
+    factor's fill against SuperLU's minimum degree and made the factorisation 4× faster. Otherwise
+    a fixed random relabelling, after which SuperLU's minimum degree avoids the heavy fill that some
+    structured vertex orders (e.g. subdivided icosahedra) cause.
+    """
+    n = W.shape[0]
+    try:
+        import pymetis
+
+        G = sp.csr_matrix(W, copy=True)
+        G.setdiag(0)
+        G.eliminate_zeros()
+        adjacency = pymetis.CSRAdjacency(G.indptr, G.indices)
+        perm = np.asarray(pymetis.nested_dissection(adjacency)[0], dtype=np.int64)
+        if len(perm) == n and np.array_equal(np.sort(perm), np.arange(n)):
+            return perm, "METIS nested dissection"
+    except Exception:  # not installed, or METIS refused the graph: the fallback below is exact too
+        pass
+    return np.random.default_rng(12345).permutation(n), "minimum degree"
+
+
 class ShiftedFactor:
     """SuperLU factorisation of W − σA with a symmetric ordering and no off-diagonal pivoting.
 
     With diagonal pivots only, rows and columns are permuted alike and the signs of U's diagonal
-    are those of D in LDLᵀ: their negative count is the inertia (eigenvalues below σ). A fixed
-    random relabelling before SuperLU's minimum-degree ordering avoids the heavy fill that some
-    structured vertex orders (e.g. subdivided icosahedra) cause: 4× less fill on a 10k icosphere.
+    are those of D in LDLᵀ: their negative count is the inertia (eigenvalues below σ).
+    ``order`` from :func:`fill_reducing_order` (computed once, reused for every shift).
     """
 
-    def __init__(self, W: sp.csr_matrix, A: np.ndarray, sigma: float):
+    def __init__(self, W: sp.csr_matrix, A: np.ndarray, sigma: float,
+                 order: tuple[np.ndarray, str] | None = None):
         self.sigma = sigma
-        n = W.shape[0]
-        self.perm = np.random.default_rng(12345).permutation(n)
-        M = (W - sigma * sp.diags(A)).tocsr()[self.perm][:, self.perm].tocsc()
+        perm, how = order if order is not None else fill_reducing_order(W)
+        self.perm = perm
+        M = (W - sigma * sp.diags(A)).tocsr()[perm][:, perm].tocsc()
         self.lu = splu(
             M,
-            permc_spec="MMD_AT_PLUS_A",
+            permc_spec="NATURAL" if how.startswith("METIS") else "MMD_AT_PLUS_A",
             diag_pivot_thresh=0.0,
             options={"SymmetricMode": True},
         )
@@ -102,13 +128,13 @@ class ShiftedFactor:
         return x
 
 
-def _factor_near(W, A, sigma: float, scale: float) -> ShiftedFactor:
+def _factor_near(W, A, sigma: float, scale: float, order=None) -> ShiftedFactor:
     """Factor at σ, nudging σ if it lands (numerically) on an eigenvalue."""
     last = None
     for attempt in range(4):
         s = sigma + attempt * 1e-7 * scale
         try:
-            return ShiftedFactor(W, A, s)
+            return ShiftedFactor(W, A, s, order)
         except RuntimeError as exc:
             last = exc
     raise SolverError(f"cannot factorise W - sigma*A near sigma={sigma:.6g}: {last}")
@@ -130,13 +156,13 @@ class Band:
 
 
 def _solve_band(W, A, sigma: float, nev: int, tol: float, scale: float, cancel: CancelFn | None,
-                seed: int = 0, deflate: np.ndarray | None = None) -> Band:
+                seed: int = 0, deflate: np.ndarray | None = None, order=None) -> Band:
     """Eigenpairs nearest σ. ``deflate`` (n, p), A-orthonormal eigenvectors already known, are
     projected out of the shift-inverted operator so that missing copies of a repeated eigenvalue
     (which single-vector Lanczos can skip) become visible."""
     n = W.shape[0]
     nev = min(nev, n - 2)
-    factor = _factor_near(W, A, sigma, scale)
+    factor = _factor_near(W, A, sigma, scale, order)
     calls = [0]
 
     def project(y):
@@ -186,15 +212,15 @@ def _eigsh_band(W, A, nev, sigma, op, ncv, tol, v0):
 _WORKER: dict[str, object] = {}
 
 
-def _worker_init(W, A, tol, scale, cancel_event):
-    _WORKER.update(W=W, A=A, tol=tol, scale=scale, cancel=cancel_event)
+def _worker_init(W, A, tol, scale, order, cancel_event):
+    _WORKER.update(W=W, A=A, tol=tol, scale=scale, order=order, cancel=cancel_event)
     threadpool_limits(1)
 
 
 def _worker_band(sigma: float, nev: int) -> Band:
     ev = _WORKER["cancel"]
     return _solve_band(_WORKER["W"], _WORKER["A"], sigma, nev, _WORKER["tol"], _WORKER["scale"],
-                       ev.is_set)
+                       ev.is_set, order=_WORKER["order"])
 
 
 # --------------------------------------------------------------------------------- the solver
@@ -270,7 +296,7 @@ def _band_layout(k: int, preferred: int, workers: int) -> tuple[int, int, int]:
 
 
 def _plan_shifts(W, An, k: int, n_bands: int, size: int, overlap: int,
-                 scale: float) -> list[tuple[float, int]]:
+                 scale: float, order=None) -> list[tuple[float, int]]:
     """(shift, eigenpairs) of every band, planned before any band runs.
 
     Band j covers about eigenvalue indices [j (size − overlap), j (size − overlap) + size). The
@@ -284,7 +310,7 @@ def _plan_shifts(W, An, k: int, n_bands: int, size: int, overlap: int,
         return plan
     z = connected_components(W, directed=False)[0]
     probe = 4.0 * np.pi * (k + overlap)  # Weyl for unit area: N(μ) ≈ μ / 4π
-    count = _factor_near(W, An, probe, scale).negative_pivots
+    count = _factor_near(W, An, probe, scale, order).negative_pivots
     slope = (count - z) / probe if count is not None and count > z + 10 else 1.0 / (4.0 * np.pi)
     for j in range(1, n_bands):
         centre = j * (size - overlap) + size / 2
@@ -298,28 +324,32 @@ def _bands(W, An, k, tol, band_size, workers, progress, cancel, report):
     if cancel is not None and cancel():
         raise Cancelled("computation cancelled")
     n_workers = workers if workers is not None else min(2, os.cpu_count() or 1)
-    parallel = n_workers > 1 and n >= PARALLEL_MIN_VERTICES
+    # fork is cheap but unsafe beside other threads (the window computes in a Qt thread, which
+    # Python sees as a dummy thread); spawn costs a second of start-up, worth it on big meshes only
+    can_fork = threading.current_thread() is threading.main_thread() and threading.active_count() == 1
+    parallel = n_workers > 1 and n >= (PARALLEL_MIN_VERTICES if can_fork else PARALLEL_SPAWN_MIN_VERTICES)
     n_bands, size, overlap = _band_layout(k, band_size or default_band_size(n),
                                           n_workers if parallel else 1)
     parallel = parallel and n_bands > 1
     report.workers = n_workers if parallel else 1
     pool = event = None
     bands: list[Band] = []
+    order = fill_reducing_order(W)
+    report.ordering = order[1]
 
     def report_progress():
         progress("eigensolver", min(0.99, _count_below(bands, _contiguous_upper(bands)) / k))
 
     try:
         if parallel:
-            # fork is cheap but unsafe beside other threads (the window computes in a worker thread)
-            ctx = mp.get_context("fork" if threading.active_count() == 1 else "spawn")
+            ctx = mp.get_context("fork" if can_fork else "spawn")
             event = ctx.Event()
             pool = ProcessPoolExecutor(n_workers, mp_context=ctx, initializer=_worker_init,
-                                       initargs=(W, An, tol, scale, event))
+                                       initargs=(W, An, tol, scale, order, event))
             pending = {pool.submit(_worker_band, -1e-8, size)}
-            todo = _plan_shifts(W, An, k, n_bands, size, overlap, scale)[1:]  # beside band 0
+            todo = _plan_shifts(W, An, k, n_bands, size, overlap, scale, order)[1:]  # beside band 0
         else:
-            todo = _plan_shifts(W, An, k, n_bands, size, overlap, scale)
+            todo = _plan_shifts(W, An, k, n_bands, size, overlap, scale, order)
             pending = set()
         while todo or pending:
             if pool is not None:
@@ -335,7 +365,7 @@ def _bands(W, An, k, tol, band_size, workers, progress, cancel, report):
                         report_progress()
             else:
                 for s, nev in todo:
-                    bands.append(_solve_band(W, An, s, nev, tol, scale, cancel))
+                    bands.append(_solve_band(W, An, s, nev, tol, scale, cancel, order=order))
                     report_progress()
                 todo = []
             todo = [(s, size) for s in _next_shifts(bands, k, size, overlap)]
@@ -349,7 +379,7 @@ def _bands(W, An, k, tol, band_size, workers, progress, cancel, report):
         if pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)
     report.shifts = [float(b.sigma) for b in sorted(bands, key=lambda b: b.sigma)]
-    return _finish(W, An, bands, k, tol, scale, cancel, report)
+    return _finish(W, An, bands, k, tol, scale, cancel, report, order)
 
 
 def _sorted_intervals(bands):
@@ -448,7 +478,7 @@ def _inertia_mismatch(bands, mu: np.ndarray, k: int):
     return None
 
 
-def _finish(W, An, bands, k, tol, scale, cancel, report):
+def _finish(W, An, bands, k, tol, scale, cancel, report, order=None):
     """Merge the bands, then prove completeness by inertia, recovering skipped repeated copies."""
     mu, phi = _merge(bands)
     for _ in range(8):
@@ -465,7 +495,7 @@ def _finish(W, An, bands, k, tol, scale, cancel, report):
         width = sigma - lo
         near = (mu > lo - width) & (mu < sigma + width)
         extra = _solve_band(W, An, sigma, missing + 6, tol, scale, cancel, seed=len(bands),
-                            deflate=phi[:, near])
+                            deflate=phi[:, near], order=order)
         new = (extra.evals > lo) & (extra.evals < sigma)
         if not new.any():
             break
