@@ -189,3 +189,68 @@ def test_state_json_round_trips(window, qtbot, tmp_path):
         assert again[key] == state[key], key
     np.testing.assert_allclose(again["t_range"], state["t_range"])
     np.testing.assert_allclose(again["camera"]["position"], state["camera"]["position"], rtol=1e-6)
+
+
+def test_command_line_renders_a_view_headless(tmp_path):
+    """`hks-viewer MESH --pick V --t-range T1 T2 --mode M --screenshot OUT.png` renders and exits."""
+    import subprocess
+    import sys
+
+    from PIL import Image
+
+    from hks_viewer.core.shapes import spiky_blob
+
+    v, f = spiky_blob(6, 4)
+    mesh = tmp_path / "blob.obj"
+    mesh.write_text("".join(f"v {a} {b} {c}\n" for a, b, c in v)
+                    + "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in f))
+    shots = {}
+    for mode in ("similarity", "matches", "features"):
+        out = tmp_path / f"{mode}.png"
+        r = subprocess.run([sys.executable, "-m", "hks_viewer", str(mesh), "--pick", "17", "--pick", "900",
+                            "--t-range", "0.05", "0.5", "--mode", mode, "--k", "60", "--size", "640", "480",
+                            "--screenshot", str(out), "--cache-dir", str(tmp_path / "c")],
+                           capture_output=True, text=True, timeout=180)
+        assert r.returncode == 0, r.stderr
+        img = np.asarray(Image.open(out).convert("RGB"))
+        assert img.shape == (480, 640, 3)
+        assert len(np.unique(img.reshape(-1, 3), axis=0)) > 50  # a coloured surface, not a blank frame
+        shots[mode] = img
+    assert np.abs(shots["similarity"].astype(int) - shots["matches"]).sum() > 0
+    r = subprocess.run([sys.executable, "-m", "hks_viewer", str(mesh), "--pick", "999999", "--screenshot",
+                        str(tmp_path / "x.png"), "--cache-dir", str(tmp_path / "c")],
+                       capture_output=True, text=True, timeout=180)
+    assert r.returncode == 2 and "does not exist" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_exports_write_what_the_window_shows(window, qtbot, tmp_path):
+    import csv
+
+    w = window
+    s = w.session
+    s.pick(10)
+    s.pick(300, add=True)
+    s.set_view("similarity")
+    w.export_curves(str(tmp_path / "c.csv"))
+    rows = list(csv.reader(open(tmp_path / "c.csv")))
+    assert rows[0] == ["t", f"vertex_{s.file_id(10)}", f"vertex_{s.file_id(300)}"]
+    assert len(rows) == 1 + len(s.times)
+    np.testing.assert_allclose([float(r[1]) for r in rows[1:]], s.curves()[0][1], rtol=1e-6)
+    w.export_curves(str(tmp_path / "c.png"))
+    w.export_field(str(tmp_path / "f.npz"))
+    d = np.load(tmp_path / "f.npz")
+    np.testing.assert_allclose(d["values"], s.scalars(), rtol=1e-12)
+    w.export_field(str(tmp_path / "f.csv"))
+    w.export_field(str(tmp_path / "f.ply"))
+    import trimesh
+
+    ply = trimesh.load(tmp_path / "f.ply", process=False)
+    assert len(ply.vertices) == s.mesh.n_vertices and len(ply.faces) == s.mesh.n_faces
+    stored = ply.metadata["_ply_raw"]["vertex"]["data"]["similarity"]
+    np.testing.assert_allclose(stored, s.scalars(), rtol=1e-6)
+    w.save_screenshot(str(tmp_path / "s.png"), scale=2)
+    from PIL import Image
+
+    small = Image.open(tmp_path / "c.png")
+    big = Image.open(tmp_path / "s.png")
+    assert big.size[0] == 2 * w.plotter.window_size[0] and small.size[0] > 100

@@ -42,6 +42,7 @@ from superqt import QDoubleRangeSlider
 from hks_viewer.app.jobs import SpectrumJob
 from hks_viewer.app.scene import SurfaceScene, apply_camera, camera_state
 from hks_viewer.core.cache import SpectrumCache
+from hks_viewer.core.export import write_ply
 from hks_viewer.core.mesh import Mesh
 from hks_viewer.core.shapes import DEMO_SHAPES, demo_mesh
 from hks_viewer.core.topology import mesh_health
@@ -699,9 +700,7 @@ class MainWindow(QMainWindow):
         s = self.session
         values = s.scalars()
         if path.lower().endswith(".ply"):
-            poly = self.scene.poly.copy()
-            poly.point_data[s.view] = values
-            poly.save(path, texture=None)
+            write_ply(path, s.mesh.vertices, s.mesh.faces, {s.view: values})
             return
         rows = s.mesh.to_file_rows(values)
         valid = s.mesh.file_to_clean >= 0
