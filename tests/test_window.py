@@ -232,7 +232,8 @@ def test_exports_write_what_the_window_shows(window, qtbot, tmp_path):
     s.pick(300, add=True)
     s.set_view("similarity")
     w.export_curves(str(tmp_path / "c.csv"))
-    rows = list(csv.reader(open(tmp_path / "c.csv")))
+    with open(tmp_path / "c.csv") as fh:
+        rows = list(csv.reader(fh))
     assert rows[0] == ["t", f"vertex_{s.file_id(10)}", f"vertex_{s.file_id(300)}"]
     assert len(rows) == 1 + len(s.times)
     np.testing.assert_allclose([float(r[1]) for r in rows[1:]], s.curves()[0][1], rtol=1e-6)
