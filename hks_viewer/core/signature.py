@@ -24,6 +24,8 @@ import numpy as np
 from hks_viewer.core.errors import MeshError
 
 LN10x4 = 4.0 * np.log(10.0)
+#: float32 values below this are flushed to zero: denormal arithmetic is slow and adds nothing here.
+FLOAT32_TINY = 1e-30
 
 
 def log_times(tmin: float, tmax: float, n_times: int) -> np.ndarray:
@@ -88,6 +90,7 @@ def hks(
     times = np.atleast_1d(np.asarray(times, float))
     ref = lam[0]
     decay = np.exp(-np.outer(lam - ref, times))  # (k, T), never underflows to all-zero
+    decay[decay < 1e-300] = 0.0  # denormals make BLAS many times slower and add nothing
     values = np.empty((phi.shape[0], len(times)))
     for s in range(0, phi.shape[0], 8192):  # row blocks: no (n, k) temporary
         block = phi[s:s + 8192]
@@ -113,6 +116,7 @@ class SignatureField:
         self.log_step = log_step(self.times)
         # float32 copies for the queries: half the bytes to read, and the display needs no more
         self.phi2 = np.ascontiguousarray(phi * phi, dtype=np.float32)  # (n, k)
+        self.phi2[self.phi2 < FLOAT32_TINY] = 0.0  # no denormals (4x slower products, measured)
         self.scaled = np.ascontiguousarray(hks(lam, phi, self.times, scaled=True))  # (n, T)
         self._scaled32 = self.scaled.astype(np.float32)
         self.trace = heat_trace(lam, self.times)
@@ -126,7 +130,9 @@ class SignatureField:
     def at(self, t: float, scaled: bool = False) -> np.ndarray:
         """kₜ(x,x) at any single t (not only at the samples), (n,)."""
         w = np.exp(-(self.evals - self.evals[0]) * t)
-        values = (self.phi2 @ w.astype(np.float32)).astype(np.float64)
+        w32 = w.astype(np.float32)
+        w32[w32 < FLOAT32_TINY] = 0.0
+        values = (self.phi2 @ w32).astype(np.float64)
         return values / w.sum() if scaled else values * np.exp(-self.evals[0] * t)
 
     def window(self, t1: float, t2: float) -> slice:
