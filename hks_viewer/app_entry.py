@@ -93,6 +93,9 @@ def run_window(argv: list[str]) -> int:
             window._cli_args = args
             window.session.spectrum_changed.connect(lambda: _apply_once(window))
         window.open_mesh(args.mesh[0] if args.mesh else demo_mesh(args.demo))
+        if len(args.mesh) > 1:
+            window.status_label.setText(f"opened {args.mesh[0]}; side-by-side views of several meshes "
+                                        "are not there yet: open the others with File ▸ Open")
     return app.exec_()
 
 

@@ -25,6 +25,7 @@ from PyQt5.QtWidgets import (
     QFormLayout,
     QGroupBox,
     QHBoxLayout,
+    QInputDialog,
     QLabel,
     QMainWindow,
     QMessageBox,
@@ -666,8 +667,11 @@ class MainWindow(QMainWindow):
 
     def screenshot_dialog(self) -> None:
         path = self._ask_save("Save screenshot", "PNG (*.png)")
-        if path:
-            self.save_screenshot(path, scale=2)
+        if not path:
+            return
+        scale, ok = QInputDialog.getInt(self, "Screenshot", "resolution scale (× window size)", 2, 1, 6)
+        if ok:
+            self.save_screenshot(path, scale=scale)
 
     def save_screenshot(self, path: str, scale: int = 1) -> None:
         self.plotter.screenshot(path, scale=scale)
