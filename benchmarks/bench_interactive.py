@@ -86,14 +86,9 @@ def main() -> int:
     print("|---|---|---|---|---|---|---|---|")
     cache = SpectrumCache()
     for name in args.meshes:
-        if name == "bumpy100k":
-            mesh = bumpy_torus()
-        else:
-            path = SHARED / FILES[name]
-            if not path.exists():
-                print(f"| {name} | skipped: {path} absent |")
-                continue
-            mesh = load_mesh(path)
+        mesh = benchmark_mesh(name)
+        if mesh is None:
+            continue
         spec = compute_spectrum(mesh, k=args.k, cache=cache)
         times = paper_times(spec.evals, args.times, spec.zero_modes)
         field = SignatureField(spec.evals, spec.evecs, times, area=spec.area())

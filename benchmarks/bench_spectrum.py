@@ -53,16 +53,22 @@ def peak_mb() -> tuple[float, float]:
     return own, kids
 
 
+def benchmark_mesh(name: str) -> Mesh | None:
+    """A benchmark mesh by name (None, with a message, when its file is absent)."""
+    if name == "bumpy100k":
+        return bumpy_torus()
+    path = SHARED / FILES[name]
+    if not path.exists():
+        print(f"  {name}: skipped ({path} is absent)")
+        return None
+    return load_mesh(path)
+
+
 def run(name: str, k: int, baseline: bool, use_pyfmaps: bool) -> dict | None:
     t0 = time.perf_counter()
-    if name == "bumpy100k":
-        mesh = bumpy_torus()
-    else:
-        path = SHARED / FILES[name]
-        if not path.exists():
-            print(f"  {name}: skipped ({path} is absent)")
-            return None
-        mesh = load_mesh(path)
+    mesh = benchmark_mesh(name)
+    if mesh is None:
+        return None
     row = {"mesh": name, "n": mesh.n_vertices, "load": time.perf_counter() - t0}
     t0 = time.perf_counter()
     op = build_operator(mesh, "cotan")
