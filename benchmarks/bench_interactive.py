@@ -23,11 +23,10 @@ from threadpoolctl import threadpool_limits
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from bench_spectrum import FILES, SHARED, bumpy_torus
+from bench_spectrum import benchmark_mesh
 
 from hks_viewer.core import analysis
 from hks_viewer.core.cache import SpectrumCache
-from hks_viewer.core.mesh import load_mesh
 from hks_viewer.core.signature import SignatureField, paper_times
 from hks_viewer.core.spectrum import compute_spectrum
 
