@@ -187,8 +187,9 @@ def _solve_band(W, A, sigma: float, nev: int, tol: float, scale: float, cancel: 
                 f"ARPACK did not converge at sigma={factor.sigma:.6g} "
                 f"({len(exc.eigenvalues)} of {nev} eigenpairs)"
             ) from None
-    order = np.argsort(vals)
-    vals, vecs = vals[order], vecs[:, order]
+    if (np.diff(vals) < 0).any():  # ARPACK usually returns them ascending: no copy then
+        order = np.argsort(vals)
+        vals, vecs = vals[order], vecs[:, order]
     d = np.abs(vals - factor.sigma).max()
     margin = 1e-7 * max(d, abs(factor.sigma), 1e-12)  # a cluster at the far edge may be cut
     below_all = factor.sigma < 0
