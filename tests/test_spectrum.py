@@ -171,3 +171,23 @@ def test_bands_from_a_non_main_thread_use_spawned_workers(monkeypatch):
     evals, _, report = out["result"]
     assert report.workers == 2
     np.testing.assert_allclose(evals[1:4], 2.0, rtol=0.01)  # l = 1 on the unit sphere
+
+
+def test_mesh_laplace_geodesic_neighbourhoods_agree_with_euclidean_on_a_sphere():
+    mesh = clean_mesh(*icosphere(3))
+    euclid = compute_spectrum(mesh, k=10, laplacian="mesh").evals
+    geo = compute_spectrum(mesh, k=10, laplacian="mesh", params={"neighbourhood": "geodesic"}).evals
+    # on a smooth, finely meshed surface the 3h balls nearly coincide
+    np.testing.assert_allclose(geo[1:], euclid[1:], rtol=0.05)
+    assert not np.allclose(geo[1:], euclid[1:], rtol=1e-9)  # but they are different neighbourhoods
+
+
+def test_point_cloud_uses_the_robust_operator():
+    from hks_viewer.core.errors import MeshError
+
+    v, _ = icosphere(4)
+    cloud = clean_mesh(v, None)
+    with pytest.raises(MeshError, match="point cloud"):
+        compute_spectrum(cloud, k=10)
+    s = compute_spectrum(cloud, k=10, laplacian="robust")
+    np.testing.assert_allclose(s.evals[1:4], 2.0, rtol=0.05)  # unit sphere, l = 1

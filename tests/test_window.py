@@ -255,3 +255,36 @@ def test_exports_write_what_the_window_shows(window, qtbot, tmp_path):
     small = Image.open(tmp_path / "c.png")
     big = Image.open(tmp_path / "s.png")
     assert big.size[0] == 2 * w.plotter.window_size[0] and small.size[0] > 100
+
+
+def test_hover_reports_vertex_and_value(window, qtbot):
+    w = window
+    vertex, x, y = front_vertex(w)
+    QTest.mouseMove(w.plotter.interactor, qt_point(w, x, y))
+    qtbot.waitUntil(lambda: "vertex #" in w.status_label.text(), timeout=3000)
+    text = w.status_label.text()
+    assert w.session.scalar_label() in text
+    shown = int(text.split("#")[1].split()[0])
+    mesh = w.session.mesh
+    hovered = int(mesh.to_clean_ids(shown)[0])
+    assert np.linalg.norm(mesh.vertices[hovered] - mesh.vertices[vertex]) < 1.5 * mesh.mean_edge_length()
+
+
+def test_drop_a_file_opens_it(window, qtbot, tmp_path):
+    from PyQt5.QtCore import QMimeData, QUrl
+    from PyQt5.QtGui import QDropEvent
+
+    from hks_viewer.core.shapes import icosphere
+
+    v, f = icosphere(3)
+    path = tmp_path / "ball.obj"
+    path.write_text("".join(f"v {a} {b} {c}\n" for a, b, c in v)
+                    + "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in f))
+    mime = QMimeData()
+    mime.setUrls([QUrl.fromLocalFile(str(path))])
+    event = QDropEvent(QPointF(50, 50), Qt.CopyAction, mime, Qt.LeftButton, Qt.NoModifier)
+    with qtbot.waitSignal(window.session.spectrum_changed, timeout=60000):
+        window.dropEvent(event)
+    assert window.session.mesh.name == "ball" and window.session.mesh_path == str(path)
+    recent = QSettings("hks-viewer", "hks-viewer").value("recent", [])
+    assert recent and recent[0] == str(path)

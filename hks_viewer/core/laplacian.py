@@ -77,7 +77,9 @@ def mesh_laplace(
     """Belkin–Sun–Wang mesh-Laplace operator with the HKS authors' parameters (see module doc).
 
     Neighbourhoods are found with a KD-tree (``euclidean``) or by Dijkstra along edges limited to
-    the radius (``geodesic``, what the paper's Table 1 timed; much slower).
+    the radius (``geodesic``, what the paper's Table 1 timed; much slower; edge paths slightly
+    overestimate geodesics, so these balls are a little smaller). The kernel always uses the
+    Euclidean distance ‖pᵢ − pⱼ‖, as in the operator's definition.
     """
     vertices, faces = mesh.vertices, mesh.faces
     n = len(vertices)
@@ -88,8 +90,9 @@ def mesh_laplace(
         pairs = cKDTree(vertices).query_pairs(radius, output_type="ndarray")
         i, j = pairs[:, 0], pairs[:, 1]
         d2 = np.sum((vertices[i] - vertices[j]) ** 2, axis=1)
-    elif neighbourhood == "geodesic":
-        i, j, d2 = _geodesic_pairs(vertices, faces, radius)
+    elif neighbourhood == "geodesic":  # the ball is geodesic, the kernel stays Euclidean (BSW)
+        i, j, _ = _geodesic_pairs(vertices, faces, radius)
+        d2 = np.sum((vertices[i] - vertices[j]) ** 2, axis=1)
     else:
         raise ValueError(f"neighbourhood must be 'euclidean' or 'geodesic', not {neighbourhood!r}")
     w = 4.0 / (np.pi * h**4) * np.exp(-d2 / h**2) * area[i] * area[j]
