@@ -531,7 +531,8 @@ def _check(W, A, evals, evecs, report: SolveReport) -> None:
             raise SolverError(f"eigenvectors are far from A-orthonormal (max |PhiT A Phi - I| = {err:.1e})")
         if err > 1e-10:  # one Cholesky A-orthonormalisation makes it exact (n k^2 flops)
             L = np.linalg.cholesky(G)
-            evecs[:] = sla.solve_triangular(L, evecs.T, lower=True).T
+            for r in range(0, len(evecs), 16384):  # Φ L⁻ᵀ by row blocks: no (n, k) temporary
+                evecs[r:r + 16384] = sla.solve_triangular(L, evecs[r:r + 16384].T, lower=True).T
     lam_k = max(abs(evals[-1]), 1e-300)
     zero = np.abs(evals) < ZERO_MODE_RATIO * lam_k
     w_norm = abs(W).sum(axis=1).max()
