@@ -191,3 +191,18 @@ def test_point_cloud_uses_the_robust_operator():
         compute_spectrum(cloud, k=10)
     s = compute_spectrum(cloud, k=10, laplacian="robust")
     np.testing.assert_allclose(s.evals[1:4], 2.0, rtol=0.05)  # unit sphere, l = 1
+
+
+def test_worker_failure_falls_back_to_one_process_and_says_so(monkeypatch):
+    monkeypatch.setattr(eigensolver, "DENSE_LIMIT", 100)
+    monkeypatch.setattr(eigensolver, "PARALLEL_MIN_VERTICES", 100)
+
+    class NoPool:
+        def __init__(self, *args, **kwargs):
+            raise RuntimeError("An attempt has been made to start a new process before ...")
+
+    monkeypatch.setattr(eigensolver, "ProcessPoolExecutor", NoPool)
+    op = build_operator(clean_mesh(*icosphere(4)))
+    evals, _, report = eigensolver.solve_eigenpairs(op.stiffness, op.mass, 100, band_size=40, workers=2)
+    assert report.workers == 1 and any("one process" in w for w in report.warnings)
+    np.testing.assert_allclose(evals[1:4], 2.0, rtol=0.01)

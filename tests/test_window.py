@@ -126,8 +126,11 @@ def test_three_pins_give_three_curves_in_marker_colours(window, qtbot):
         assert c.opts["pen"].color().name() == w.session.pick_colour(i)
         np.testing.assert_allclose(c.yData, w.session.signatures.scaled[w.session.picks[i]]
                                    * w.session.signatures.area)
-    assert len(w.scene._markers) == 3
-    marker_colours = [tuple(a.prop.color.int_rgb) for a in w.scene._markers]
+    shown = [a for a in w.scene._markers if a.visibility]
+    assert len(shown) == 3
+    for a, p in zip(shown, w.session.picks, strict=True):
+        np.testing.assert_allclose(a.position, w.session.mesh.vertices[p])
+    marker_colours = [tuple(a.prop.color.int_rgb) for a in shown]
     curve_colours = [c.opts["pen"].color().getRgb()[:3] for c in w.curves]
     assert marker_colours == curve_colours
 

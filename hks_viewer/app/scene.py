@@ -66,8 +66,7 @@ class SurfaceScene:
             clim, cmap = session.colour.range_of(values, log), session.colour.cmap
             if log:
                 values = np.maximum(values, clim[0])
-        self.poly.point_data[SCALARS][:] = values
-        self.poly.Modified()
+        self.poly.point_data[SCALARS][:] = values  # marks only this array modified
         lut = self.actor.mapper.lookup_table
         lut.cmap = cmap
         if log:
@@ -100,16 +99,20 @@ class SurfaceScene:
         return f"{session.mesh.name}: {line}\npicked {picks}"
 
     def _set_markers(self, session: Session) -> None:
-        for a in self._markers:
-            self.plotter.remove_actor(a, render=False)
-        self._markers = []
+        """One sphere per pick, made once and moved afterwards (re-adding actors costs renders)."""
         show = session.view in ("hks", "similarity", "matches", "heat", "eigen")
-        if not show:
-            return
-        for i, p in enumerate(session.picks):
-            sphere = pv.Sphere(radius=self.marker_radius, center=session.mesh.vertices[p])
-            self._markers.append(self.plotter.add_mesh(sphere, color=session.pick_colour(i),
-                                                       pickable=False, reset_camera=False))
+        picks = session.picks if show else []
+        while len(self._markers) < len(picks):
+            sphere = pv.Sphere(radius=self.marker_radius, center=(0.0, 0.0, 0.0))
+            self._markers.append(self.plotter.add_mesh(sphere, pickable=False, reset_camera=False,
+                                                       render=False))
+        for i, actor in enumerate(self._markers):
+            if i < len(picks):
+                actor.position = session.mesh.vertices[picks[i]]
+                actor.prop.color = session.pick_colour(i)
+                actor.visibility = True
+            else:
+                actor.visibility = False
 
     def _set_features(self, session: Session) -> None:
         if self._features is not None:
@@ -123,7 +126,7 @@ class SurfaceScene:
         pts = pv.PolyData(session.mesh.vertices[ids])
         glyphs = pts.glyph(geom=pv.Sphere(radius=1.3 * self.marker_radius), scale=False, orient=False)
         self._features = self.plotter.add_mesh(glyphs, color="#e41a1c", pickable=False,
-                                               reset_camera=False)
+                                               reset_camera=False, render=False)
 
 
 def render_screenshot(session: Session, path: str, size: tuple[int, int] = (1200, 900),

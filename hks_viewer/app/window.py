@@ -6,6 +6,7 @@ the session's events. Spectral work runs in a :class:`SpectrumJob` thread.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 from pathlib import Path
 
@@ -781,5 +782,24 @@ class MainWindow(QMainWindow):
         if self.job is not None:
             self.job.cancel()
             self.job.wait(10000)
-        self.plotter.close()
+        self._release_gl()
         super().closeEvent(event)
+
+    def _release_gl(self) -> None:
+        """Close the VTK view while its GL context is alive.
+
+        pyvistaqt 0.14 connects a ``functools.partial`` to the context's ``destroyed`` signal;
+        under PyQt5 that slot segfaulted when the window was deleted later (seen in every run of
+        the window tests). We disconnect it and drop the context wrappers ourselves, which is
+        what that slot does.
+        """
+        widget = self.plotter.interactor
+        ctx = widget.context() if hasattr(widget, "context") else None
+        if ctx is not None:
+            with contextlib.suppress(TypeError, RuntimeError):
+                ctx.destroyed.disconnect()
+        self.plotter.close()
+        forget = getattr(widget, "_forget_context", None)
+        if forget is not None:
+            with contextlib.suppress(Exception):
+                forget()

@@ -28,6 +28,7 @@ import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -319,6 +320,35 @@ def _plan_shifts(W, An, k: int, n_bands: int, size: int, overlap: int,
     return plan
 
 
+def _run_bands_in_processes(W, An, k, tol, scale, order, size, overlap, n_workers, can_fork,
+                            plan_shifts, bands, report_progress, cancel) -> None:
+    """Solve the planned bands (and any refills) in a pool of worker processes. Band 0 (whose
+    shift needs no planning) starts first, so the probe that plans the others runs beside it."""
+    ctx = mp.get_context("fork" if can_fork else "spawn")
+    event = ctx.Event()
+    pool = ProcessPoolExecutor(n_workers, mp_context=ctx, initializer=_worker_init,
+                               initargs=(W, An, tol, scale, order, event))
+    try:
+        pending = {pool.submit(_worker_band, -1e-8, size)}
+        todo = plan_shifts()[1:]
+        n_planned = len(todo) + 1
+        while todo or pending:
+            pending |= {pool.submit(_worker_band, s, nev) for s, nev in todo}
+            while pending:
+                done, pending = wait(pending, timeout=0.1, return_when=FIRST_COMPLETED)
+                if cancel is not None and cancel():
+                    event.set()
+                    raise Cancelled("computation cancelled")
+                for fut in done:
+                    bands.append(fut.result())
+                    report_progress()
+            todo = [(s, size) for s in _next_shifts(bands, k, size, overlap)]
+            if len(bands) > 2 * n_planned + 12:
+                raise SolverError("band-by-band solver could not cover the spectrum (gaps remain)")
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
 def _bands(W, An, k, tol, band_size, workers, progress, cancel, report):
     n = W.shape[0]
     scale = max(abs(W.diagonal()).max() / An.min(), 1.0) * 1e-6
@@ -333,7 +363,6 @@ def _bands(W, An, k, tol, band_size, workers, progress, cancel, report):
                                           n_workers if parallel else 1)
     parallel = parallel and n_bands > 1
     report.workers = n_workers if parallel else 1
-    pool = event = None
     bands: list[Band] = []
     order = fill_reducing_order(W)
     report.ordering = order[1]
@@ -341,44 +370,43 @@ def _bands(W, An, k, tol, band_size, workers, progress, cancel, report):
     def report_progress():
         progress("eigensolver", min(0.99, _count_below(bands, _contiguous_upper(bands)) / k))
 
+    def plan_shifts():
+        return _plan_shifts(W, An, k, n_bands, size, overlap, scale, order)
+
     try:
-        if parallel:
-            ctx = mp.get_context("fork" if can_fork else "spawn")
-            event = ctx.Event()
-            pool = ProcessPoolExecutor(n_workers, mp_context=ctx, initializer=_worker_init,
-                                       initargs=(W, An, tol, scale, order, event))
-            pending = {pool.submit(_worker_band, -1e-8, size)}
-            todo = _plan_shifts(W, An, k, n_bands, size, overlap, scale, order)[1:]  # beside band 0
-        else:
-            todo = _plan_shifts(W, An, k, n_bands, size, overlap, scale, order)
-            pending = set()
-        while todo or pending:
-            if pool is not None:
-                pending |= {pool.submit(_worker_band, s, nev) for s, nev in todo}
-                todo = []
-                while pending:
-                    done, pending = wait(pending, timeout=0.1, return_when=FIRST_COMPLETED)
-                    if cancel is not None and cancel():
-                        event.set()
-                        raise Cancelled("computation cancelled")
-                    for fut in done:
-                        bands.append(fut.result())
-                        report_progress()
-            else:
-                for s, nev in todo:
-                    bands.append(_solve_band(W, An, s, nev, tol, scale, cancel, order=order))
-                    report_progress()
-                todo = []
+        return _bands_checked(W, An, k, tol, scale, order, size, overlap, n_bands, n_workers,
+                              can_fork, parallel, plan_shifts, bands, report_progress, cancel, report)
+    except (Cancelled, SolverError):
+        raise
+    except Exception as exc:  # ARPACK or a worker raised something unexpected: say what
+        raise SolverError(f"eigensolver failed: {type(exc).__name__}: {exc}") from None
+
+
+def _bands_checked(W, An, k, tol, scale, order, size, overlap, n_bands, n_workers, can_fork, parallel,
+                   plan_shifts, bands, report_progress, cancel, report):
+    if parallel:
+        try:
+            _run_bands_in_processes(W, An, k, tol, scale, order, size, overlap, n_workers, can_fork,
+                                    plan_shifts, bands, report_progress, cancel)
+        except (Cancelled, SolverError):
+            raise
+        except (BrokenProcessPool, RuntimeError, OSError) as exc:
+            # the workers could not start (e.g. a script without a __main__ guard under spawn):
+            # the same bands run here, one after another
+            report.warnings.append(f"worker processes failed ({type(exc).__name__}); "
+                                   "bands ran in one process")
+            report.workers = 1
+            bands.clear()
+            parallel = False
+    if not parallel:
+        todo = plan_shifts()
+        while todo:
+            for s, nev in todo:
+                bands.append(_solve_band(W, An, s, nev, tol, scale, cancel, order=order))
+                report_progress()
             todo = [(s, size) for s in _next_shifts(bands, k, size, overlap)]
             if len(bands) > 2 * n_bands + 12:
                 raise SolverError("band-by-band solver could not cover the spectrum (gaps remain)")
-    except (Cancelled, SolverError):
-        raise
-    except Exception as exc:  # a worker died or ARPACK raised something unexpected
-        raise SolverError(f"eigensolver failed: {type(exc).__name__}: {exc}") from None
-    finally:
-        if pool is not None:
-            pool.shutdown(wait=True, cancel_futures=True)
     report.shifts = [float(b.sigma) for b in sorted(bands, key=lambda b: b.sigma)]
     return _finish(W, An, bands, k, tol, scale, cancel, report, order)
 
