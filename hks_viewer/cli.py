@@ -249,6 +249,8 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("hks-viewer: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # output piped into `head` and closed early
+        return 0
     except MemoryError:
         print("hks-viewer: error: out of memory (try a smaller --k)", file=sys.stderr)
         return 2
