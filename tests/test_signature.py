@@ -170,3 +170,18 @@ def test_matching_across_shapes_needs_common_times(blob):
         analysis.matches_across(a, 0, b, times[0], times[-1])
     same = analysis.matches_across(a, 3, a, times[0], times[-1])
     np.testing.assert_array_equal(same, analysis.matches(a, 3, times[0], times[-1]))
+
+
+def test_mds_of_feature_signatures_uses_the_eq6_distance(blob):
+    mesh, spec = blob
+    times = paper_times(spec.evals, 60)
+    field = SignatureField(spec.evals, spec.evecs, times, area=spec.area())
+    feats = analysis.feature_points(mesh, field.at(analysis.feature_time(times)))
+    t1, t2 = times[0], times[40]
+    w = field.window(t1, t2)
+    D = analysis.signature_distances(field.scaled[feats, w], field.log_step)
+    for i, f in enumerate(feats):  # the same numbers as d[t1,t2] from each feature
+        np.testing.assert_allclose(D[i], field.distance_from(int(f), t1, t2)[feats], rtol=1e-4,
+                                   atol=1e-6 * D.max())
+    Y = analysis.classical_mds(D)
+    assert Y.shape == (len(feats), 2) and np.isfinite(Y).all()
