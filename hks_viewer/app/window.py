@@ -666,6 +666,16 @@ class MainWindow(QMainWindow):
         path, _ = QFileDialog.getSaveFileName(self, title, folder, filt)
         return path or None
 
+    def _save_with(self, write, title: str, filt: str) -> None:
+        """Ask for a file name, then write; a failed write is a dialog, not a traceback."""
+        path = self._ask_save(title, filt)
+        if not path:
+            return
+        try:
+            write(path)
+        except OSError as exc:
+            QMessageBox.warning(self, "hks-viewer", f"could not write {path}: {exc.strerror or exc}")
+
     def screenshot_dialog(self) -> None:
         path = self._ask_save("Save screenshot", "PNG (*.png)")
         if not path:
@@ -678,9 +688,7 @@ class MainWindow(QMainWindow):
         self.plotter.screenshot(path, scale=scale)
 
     def export_curves_dialog(self) -> None:
-        path = self._ask_save("Export curves", "CSV (*.csv);;PNG (*.png)")
-        if path:
-            self.export_curves(path)
+        self._save_with(self.export_curves, "Export curves", "CSV (*.csv);;PNG (*.png)")
 
     def export_curves(self, path: str) -> None:
         s = self.session
@@ -696,9 +704,8 @@ class MainWindow(QMainWindow):
                 w.writerow([f"{t:.8g}", *[f"{y[j]:.8g}" for _, y in s.curves()]])
 
     def export_field_dialog(self) -> None:
-        path = self._ask_save("Export field", "NPZ (*.npz);;CSV (*.csv);;PLY with scalars (*.ply)")
-        if path:
-            self.export_field(path)
+        self._save_with(self.export_field, "Export field",
+                        "NPZ (*.npz);;CSV (*.csv);;PLY with scalars (*.ply)")
 
     def export_field(self, path: str) -> None:
         """The current per-vertex field in the file's numbering (NPZ, CSV) or on the mesh (PLY)."""
@@ -722,11 +729,9 @@ class MainWindow(QMainWindow):
         return self.session.to_state(camera_state(self.plotter))
 
     def save_session_dialog(self) -> None:
-        path = self._ask_save("Save session", "Session (*.json)")
-        if path:
-            from hks_viewer.model.session import save_state
+        from hks_viewer.model.session import save_state
 
-            save_state(path, self.state())
+        self._save_with(lambda path: save_state(path, self.state()), "Save session", "Session (*.json)")
 
     def load_session_dialog(self) -> None:
         path, _ = QFileDialog.getOpenFileName(self, "Load session", "", "Session (*.json)")
