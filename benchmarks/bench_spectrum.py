@@ -47,6 +47,56 @@ def bumpy_torus(n_major: int = 400, n_minor: int = 250) -> Mesh:
     return clean_mesh(pts.reshape(-1, 3), faces, name="bumpy100k")
 
 
+class TreeMemory:
+    """Samples the summed resident memory of this process and its children (every 50 ms, /proc):
+    the figure to hold against a memory budget, since the processes' own peaks need not coincide."""
+
+    def __init__(self):
+        import threading
+
+        self.peak = 0.0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    @staticmethod
+    def _rss_mb(pid: int) -> float:
+        try:
+            with open(f"/proc/{pid}/status") as fh:
+                for line in fh:
+                    if line.startswith("VmRSS:"):
+                        return int(line.split()[1]) / 1024
+        except OSError:
+            pass
+        return 0.0
+
+    def _tree(self) -> list[int]:
+        import os
+
+        me = os.getpid()
+        pids = [me]
+        for entry in os.listdir("/proc"):
+            if entry.isdigit():
+                try:
+                    with open(f"/proc/{entry}/stat") as fh:
+                        if int(fh.read().rsplit(")", 1)[1].split()[1]) == me:
+                            pids.append(int(entry))
+                except (OSError, ValueError, IndexError):
+                    pass
+        return pids
+
+    def _run(self):
+        while not self._stop.wait(0.05):
+            self.peak = max(self.peak, sum(self._rss_mb(p) for p in self._tree()))
+
+    def __enter__(self):
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self._stop.set()
+        self._thread.join()
+
+
 def peak_mb() -> tuple[float, float]:
     own = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     kids = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
@@ -73,7 +123,9 @@ def run(name: str, k: int, baseline: bool, use_pyfmaps: bool) -> dict | None:
     t0 = time.perf_counter()
     op = build_operator(mesh, "cotan")
     row["operator"] = time.perf_counter() - t0
-    evals, evecs, report = solve_eigenpairs(op.stiffness, op.mass, k)
+    with TreeMemory() as tree:
+        evals, evecs, report = solve_eigenpairs(op.stiffness, op.mass, k)
+    row["tree_peak_mb"] = tree.peak
     row["eigen"] = report.seconds
     row["bands"] = report.bands
     row["workers"] = report.workers
@@ -122,7 +174,8 @@ def main() -> int:
               f"eigen {row['eigen']:.1f} ({row['bands']} bands, {row['workers']} proc) "
               f"hks {row['hks']:.2f} | eigsh {row.get('eigsh', float('nan')):.1f} -> {ratio} "
               f"| pyfmaps {row.get('pyfmaps', '-')} | residual {row['residual']:.1e} "
-              f"| peak MB {row['peak_mb'][0]:.0f} (+workers {row['peak_mb'][1]:.0f})", flush=True)
+              f"| peak MB {row['peak_mb'][0]:.0f} (+workers {row['peak_mb'][1]:.0f}; "
+              f"all processes at once {row['tree_peak_mb']:.0f})", flush=True)
     print("\n| mesh | vertices | load | operator | eigenpairs | HKS | plain eigsh | speed-up |")
     print("|---|---|---|---|---|---|---|---|")
     for r in rows:

@@ -552,7 +552,10 @@ def _check(W, A, evals, evecs, report: SolveReport) -> None:
     if not (np.isfinite(evals).all() and np.isfinite(evecs).all()):
         raise SolverError("the eigensolver returned NaN or infinite values")
     with threadpool_limits(os.cpu_count() or 1):  # the band workers are done: use every core
-        G = evecs.T @ (A[:, None] * evecs)
+        G = np.zeros((evecs.shape[1], evecs.shape[1]))
+        for r in range(0, len(evecs), 16384):  # Φᵀ A Φ by row blocks: no (n, k) temporary
+            block = evecs[r:r + 16384]
+            G += block.T @ (A[r:r + 16384, None] * block)
         err = float(np.abs(G - np.eye(len(evals))).max())
         report.orthonormality_error = err
         if err > 1e-3:
