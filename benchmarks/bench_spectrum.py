@@ -47,54 +47,56 @@ def bumpy_torus(n_major: int = 400, n_minor: int = 250) -> Mesh:
     return clean_mesh(pts.reshape(-1, 3), faces, name="bumpy100k")
 
 
-class TreeMemory:
-    """Samples the summed resident memory of this process and its children (every 50 ms, /proc):
-    the figure to hold against a memory budget, since the processes' own peaks need not coincide."""
-
-    def __init__(self):
-        import threading
-
-        self.peak = 0.0
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, daemon=True)
-
-    @staticmethod
-    def _rss_mb(pid: int) -> float:
-        try:
-            with open(f"/proc/{pid}/status") as fh:
-                for line in fh:
-                    if line.startswith("VmRSS:"):
-                        return int(line.split()[1]) / 1024
-        except OSError:
-            pass
+_SAMPLER = """
+import os, sys, time
+root = int(sys.argv[1])
+def rss(pid):
+    try:
+        with open(f"/proc/{pid}/status") as fh:
+            return next(int(l.split()[1]) for l in fh if l.startswith("VmRSS:")) / 1024
+    except (OSError, StopIteration):
         return 0.0
+def tree():
+    pids = [root]
+    for e in os.listdir("/proc"):
+        if e.isdigit():
+            try:
+                with open(f"/proc/{e}/stat") as fh:
+                    if int(fh.read().rsplit(")", 1)[1].split()[1]) == root and int(e) != os.getpid():
+                        pids.append(int(e))
+            except (OSError, ValueError, IndexError):
+                pass
+    return pids
+peak = 0.0
+while True:
+    now = sum(rss(p) for p in tree())
+    if now > peak:
+        peak = now
+        print(f"{peak:.0f}", flush=True)
+    time.sleep(0.05)
+"""
 
-    def _tree(self) -> list[int]:
-        import os
 
-        me = os.getpid()
-        pids = [me]
-        for entry in os.listdir("/proc"):
-            if entry.isdigit():
-                try:
-                    with open(f"/proc/{entry}/stat") as fh:
-                        if int(fh.read().rsplit(")", 1)[1].split()[1]) == me:
-                            pids.append(int(entry))
-                except (OSError, ValueError, IndexError):
-                    pass
-        return pids
-
-    def _run(self):
-        while not self._stop.wait(0.05):
-            self.peak = max(self.peak, sum(self._rss_mb(p) for p in self._tree()))
+class TreeMemory:
+    """Summed resident memory of this process and its children, sampled every 50 ms from /proc by
+    a separate process (a sampling thread here would change the solver's fork/spawn choice). The
+    figure to hold against a memory budget: the processes' own peaks need not coincide."""
 
     def __enter__(self):
-        self._thread.start()
+        import os
+        import subprocess
+
+        self._proc = subprocess.Popen([sys.executable, "-c", _SAMPLER, str(os.getpid())],
+                                      stdout=subprocess.PIPE, text=True)
+        time.sleep(0.2)
         return self
 
     def __exit__(self, *exc):
-        self._stop.set()
-        self._thread.join()
+        time.sleep(0.1)
+        self._proc.terminate()
+        out, _ = self._proc.communicate()
+        lines = out.split()
+        self.peak = float(lines[-1]) if lines else float("nan")
 
 
 def peak_mb() -> tuple[float, float]:

@@ -288,7 +288,7 @@ def default_band_size(n: int) -> int:
 def _band_layout(k: int, preferred: int, workers: int) -> tuple[int, int, int]:
     """(bands, eigenpairs a band, overlap) covering k: a multiple of the workers when that keeps
     bands within 1.25 × the preferred size, so that no process idles in the last round."""
-    overlap = max(4, preferred // 5)
+    overlap = max(6, preferred // 8)
     n_bands = max(1, int(np.ceil(k / (preferred - overlap))))
     if workers > 1 and n_bands > workers:
         down = workers * (n_bands // workers)
@@ -533,8 +533,8 @@ def _finish(W, An, bands, k, tol, scale, cancel, report, order=None):
         )
         mu = np.concatenate([mu, extra.evals[new]])
         phi = np.concatenate([phi, extra.evecs[:, new]], axis=1)
-        order = np.argsort(mu, kind="stable")
-        mu, phi = mu[order], phi[:, order]
+        ascending = np.argsort(mu, kind="stable")
+        mu, phi = mu[ascending], phi[:, ascending]
     bad = _inertia_mismatch(bands, mu, k)
     if bad is not None:
         raise SolverError(
