@@ -88,19 +88,14 @@ def run_window(argv: list[str]) -> int:
     if args.state:
         window.restore_state(load_state(args.state))
     else:
-        if args.pick or args.t_range or args.mode != "hks":
-            window.pending_state = None
-            window._cli_args = args
-            window.session.spectrum_changed.connect(lambda: _apply_once(window))
+        if args.pick or args.t_range or args.t or args.mode != "hks" or args.scaled:
+            def apply_once() -> None:
+                window.session.spectrum_changed.disconnect(apply_once)
+                _apply_args(window.session, args)
+
+            window.session.spectrum_changed.connect(apply_once)
         window.open_mesh(args.mesh[0] if args.mesh else demo_mesh(args.demo))
         if len(args.mesh) > 1:
             window.status_label.setText(f"opened {args.mesh[0]}; side-by-side views of several meshes "
                                         "are not there yet: open the others with File ▸ Open")
     return app.exec_()
-
-
-def _apply_once(window) -> None:
-    args = getattr(window, "_cli_args", None)
-    if args is not None:
-        window._cli_args = None
-        _apply_args(window.session, args)

@@ -206,7 +206,7 @@ def cmd_cache(args) -> int:
 def cmd_features(args) -> int:
     from hks_viewer.core.analysis import feature_points, feature_time
     from hks_viewer.core.mesh import load_mesh
-    from hks_viewer.core.signature import paper_times
+    from hks_viewer.core.signature import hks, paper_times
 
     mesh = load_mesh(args.mesh)
     if mesh.is_point_cloud:
@@ -215,8 +215,6 @@ def cmd_features(args) -> int:
     mesh = spec.mesh
     times = paper_times(spec.evals, args.times, spec.zero_modes)
     t = args.t if args.t is not None else feature_time(times)
-    from hks_viewer.core.signature import hks
-
     values = hks(spec.evals, spec.evecs, np.array([t]))[:, 0]
     ids = [int(i) for i in mesh.file_index[feature_points(mesh, values)]]
     print(f"{len(ids)} feature points at t={t:.4g}: {ids}")

@@ -79,12 +79,12 @@ class SurfaceScene:
         self._set_markers(session)
         self._set_features(session)
         if hasattr(self._title, "SetInput"):
-            self._title.SetInput(self.caption(session))
+            self._title.SetInput(self.caption(session, values))
         else:  # a corner annotation: slot 2 is the upper left corner
-            self._title.SetText(2, self.caption(session))
+            self._title.SetText(2, self.caption(session, values))
         return clim
 
-    def caption(self, session: Session) -> str:
+    def caption(self, session: Session, values: np.ndarray) -> str:
         t1, t2 = session.t_range
         line = VIEW_TITLES[session.view]
         if session.uses_t():
@@ -94,7 +94,7 @@ class SurfaceScene:
         if session.view == "eigen":
             line += f"   i = {session.eigen_index}, λ = {session.spectrum.evals[session.eigen_index]:.4g}"
         if session.view == "matches":
-            line += f"   {session.matched_count()} matched (threshold {session.threshold:g})"
+            line += f"   {int(values.sum())} matched (threshold {session.threshold:g})"
         picks = ", ".join(f"#{session.file_id(p)}" for p in session.picks)
         return f"{session.mesh.name}: {line}\npicked {picks}"
 

@@ -71,7 +71,11 @@ def _used(evals: np.ndarray, evecs: np.ndarray, drop_constant: bool):
 
 def heat_trace(evals: np.ndarray, times: np.ndarray, drop_constant: bool = False) -> np.ndarray:
     """H(t) = Σᵢ e^{−λᵢt} at each time, (T,)."""
-    lam, _ = _used(np.asarray(evals), np.zeros((0, len(evals))), drop_constant)
+    lam = np.asarray(evals, float)
+    if drop_constant:
+        from hks_viewer.core.spectrum import count_zero_modes
+
+        lam = lam[max(count_zero_modes(lam), 1):]
     return np.exp(-np.outer(lam, np.asarray(times, float))).sum(axis=0)
 
 

@@ -66,12 +66,11 @@ def nonmanifold_vertices(faces: np.ndarray, n_vertices: int) -> np.ndarray:
     same = edge_id[order][1:] == edge_id[order][:-1]
     i, j = order[:-1][same], order[1:][same]
     # half-edges i, j share an edge {u, w}; link the corner at u in both faces, and at w
-    ua, ub = he[i, 0], he[i, 1]
+    ua = he[i, 0]
     ca_j = np.where(he[j, 0] == ua, ca[j], cb[j])
     cb_j = np.where(he[j, 0] == ua, cb[j], ca[j])
     rows = np.concatenate([ca[i], cb[i]])
     cols = np.concatenate([ca_j, cb_j])
-    del ub
     g = sp.coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(3 * m, 3 * m))
     _, label = connected_components(g, directed=False)
     vert_of_corner = faces.ravel()
@@ -96,7 +95,7 @@ def is_orientable(faces: np.ndarray) -> bool:
     i, j = i[keep], j[keep]
     fi, fj = face[i], face[j]
     agree = he[i, 0] == he[j, 1]  # opposite directions: consistent orientation
-    rows = np.concatenate([np.where(agree, fi, fi), np.where(agree, fi + m, fi + m)])
+    rows = np.concatenate([fi, fi + m])
     cols = np.concatenate([np.where(agree, fj, fj + m), np.where(agree, fj + m, fj)])
     g = sp.coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(2 * m, 2 * m))
     _, label = connected_components(g, directed=False)

@@ -264,10 +264,6 @@ class Session:
             return np.zeros(0, np.int64)
         return analysis.feature_points(self.mesh, self.signatures.at(self.t))
 
-    def matched_count(self) -> int:
-        d = self.signatures.distance_from(self.picks[0], *self.t_range) * self.signatures.area
-        return int((d <= self.threshold).sum())
-
     def curves(self) -> list[tuple[int, np.ndarray]]:
         """(vertex, scaled HKS · area over all times) of each pick, for the plot."""
         f = self.signatures
