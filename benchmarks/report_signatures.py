@@ -24,16 +24,6 @@ from hks_viewer.core.spectrum import compute_spectrum
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "meshes"
 
 
-def nearest_signature(a: np.ndarray, b: np.ndarray, chunk: int = 2048) -> np.ndarray:
-    """For each row of a, the index of the nearest row of b (Euclidean), in chunks."""
-    sq_b = (b * b).sum(axis=1)
-    out = np.empty(len(a), np.int64)
-    for s in range(0, len(a), chunk):
-        block = a[s:s + chunk]
-        out[s:s + chunk] = np.argmin(sq_b[None, :] - 2.0 * block @ b.T, axis=1)
-    return out
-
-
 def pose_report(folder: Path, k: int = 300, cache: SpectrumCache | None = None) -> list[dict]:
     files = sorted(folder.glob("*.off"))
     meshes = [load_mesh(f) for f in files]
@@ -43,7 +33,7 @@ def pose_report(folder: Path, k: int = 300, cache: SpectrumCache | None = None) 
     rows = []
     for m, s, sig, f in zip(meshes[1:], specs[1:], sigs[1:], files[1:], strict=True):
         rel = float(np.mean(np.abs(sig - sigs[0]) / sigs[0]))
-        nearest = nearest_signature(sigs[0], sig)
+        nearest = analysis.nearest_signatures(sigs[0], sig)
         err = np.linalg.norm(m.vertices[nearest] - m.vertices, axis=1)
         frac = float(np.mean(err <= 0.25 * np.sqrt(s.area())))
         rows.append({"pose": f.stem, "mean_rel_diff": rel, "within_quarter_sqrt_area": frac})

@@ -145,3 +145,51 @@ def angle_defect_curvature(mesh: Mesh, mass: np.ndarray | None = None) -> np.nda
     full = np.where(boundary_vertex_mask(mesh), np.pi, 2.0 * np.pi)
     area = lumped_mass(v, f) if mass is None else mass
     return (full - total) / area
+
+
+def nearest_signatures(queries: np.ndarray, targets: np.ndarray, chunk: int = 2048) -> np.ndarray:
+    """For each row of ``queries``, the index of the nearest row of ``targets`` (Euclidean)."""
+    sq = (targets * targets).sum(axis=1)
+    out = np.empty(len(queries), np.int64)
+    for s in range(0, len(queries), chunk):
+        out[s:s + chunk] = np.argmin(sq[None, :] - 2.0 * queries[s:s + chunk] @ targets.T, axis=1)
+    return out
+
+
+def edge_graph(mesh: Mesh) -> sp.csr_matrix:
+    """The mesh's edges weighted by their lengths (symmetric), for graph geodesics."""
+    f = mesh.faces
+    e = np.unique(np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1), axis=0)
+    w = np.linalg.norm(mesh.vertices[e[:, 0]] - mesh.vertices[e[:, 1]], axis=1)
+    n = mesh.n_vertices
+    g = sp.coo_matrix((w, (e[:, 0], e[:, 1])), shape=(n, n))
+    return (g + g.T).tocsr()
+
+
+def correspondence_accuracy(source: SignatureField, target: SignatureField, target_mesh: Mesh,
+                            picks: np.ndarray, t1: float | None = None, t2: float | None = None,
+                            radius_in_sqrt_area: float = 0.25) -> dict:
+    """How often the best cross-shape match of a pick lands on its true partner (same index).
+
+    For shapes with one connectivity (poses), the best match of pick x is the vertex of the
+    target whose signature over [t1, t2] is nearest x's. It is correct when it lies within
+    ``radius_in_sqrt_area`` · √area of vertex x on the target, measured along the surface (edge
+    path length, which never undercuts the geodesic) and, more leniently, straight in space.
+    """
+    if len(source.times) != len(target.times) or not np.allclose(source.times, target.times):
+        raise ValueError("signatures are comparable only on common times")
+    from scipy.sparse.csgraph import dijkstra
+
+    t1 = source.times[0] if t1 is None else t1
+    t2 = source.times[-1] if t2 is None else t2
+    w = source.window(t1, t2)
+    picks = np.asarray(picks, np.int64)
+    best = nearest_signatures(source.scaled[picks, w], target.scaled[:, w])
+    radius = radius_in_sqrt_area * np.sqrt(target.area)
+    euclid = np.linalg.norm(target_mesh.vertices[best] - target_mesh.vertices[picks], axis=1)
+    geo = dijkstra(edge_graph(target_mesh), indices=picks, limit=1.01 * radius)
+    along = geo[np.arange(len(picks)), best]
+    return {"picks": len(picks), "radius": float(radius),
+            "within_geodesic": float(np.mean(along <= radius)),
+            "within_euclidean": float(np.mean(euclid <= radius)),
+            "best": best}

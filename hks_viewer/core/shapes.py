@@ -6,10 +6,13 @@ hks_viewer.core.shapes`` rewrites the demo files in ``assets/``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
+from hks_viewer.core.implicit import Capsule, capsule_field, mesh_implicit, nearest_capsule
 from hks_viewer.core.mesh import Mesh, clean_mesh
 
 ASSETS = Path(__file__).resolve().parents[2] / "assets"
@@ -96,18 +99,162 @@ def tip_vertices(n_spikes: int = 6, subdivisions: int = 5) -> np.ndarray:
     return np.argmax(v @ fibonacci_directions(n_spikes).T, axis=0)
 
 
-DEMO_SHAPES = {
-    "spiky_blob": lambda: spiky_blob(6, 5),
-    "sphere": lambda: icosphere(4),
+# ------------------------------------------------------------------ the paper's Fig. 5 bar
+#: A horizontal bar with three upright protrusions: two identical ones (one near the bar's end, one
+#: in the middle) and a longer one. Their tips have isometric neighbourhoods at small scales; at
+#: larger scales the heat feels where on the bar each protrusion stands and how long it is.
+BAR_CAPSULES = (
+    Capsule((-4.0, 0.0, 0.0), (4.0, 0.0, 0.0), 0.5),
+    Capsule((-3.0, 0.0, 0.0), (-3.0, 0.0, 1.5), 0.25),
+    Capsule((0.0, 0.0, 0.0), (0.0, 0.0, 1.5), 0.25),
+    Capsule((2.5, 0.0, 0.0), (2.5, 0.0, 2.3), 0.25),
+)
+BAR_BLEND = 0.2
+
+
+def fig5_bar(spacing: float = 0.07) -> tuple[np.ndarray, np.ndarray]:
+    """The synthetic model of the paper's Fig. 5 (about 9,600 vertices)."""
+    return mesh_implicit(capsule_field(BAR_CAPSULES, BAR_BLEND), (-4.6, -0.6, -0.6),
+                         (4.6, 0.6, 2.6), spacing)
+
+
+def fig5_points(vertices: np.ndarray) -> np.ndarray:
+    """The four marked points of Fig. 5: tips of protrusions 1 (end), 2 (middle), 3 (long) and
+    the bar's far end (4)."""
+    targets = np.array([BAR_CAPSULES[1].b, BAR_CAPSULES[2].b, BAR_CAPSULES[3].b, (4.0, 0.0, 0.0)])
+    targets = targets + np.array([[0, 0, 0.25], [0, 0, 0.25], [0, 0, 0.25], [0.5, 0, 0]])
+    return np.array([int(np.argmin(np.linalg.norm(vertices - t, axis=1))) for t in targets])
+
+
+# ------------------------------------------------------------------ the articulated creature
+@dataclass(frozen=True)
+class Part:
+    """One limb: its capsule (a = joint end) and where along it the bend happens (fractions)."""
+
+    name: str
+    capsule: Capsule
+    bend: tuple[float, float] = (0.0, 0.0)
+
+
+#: A four-legged creature whose parts all differ (legs of four lengths, a head on a neck, a thin
+#: tail), so that each part can be told from the others by its signature; no mirror symmetry.
+CREATURE_PARTS = (
+    Part("body", Capsule((-1.0, 0.0, 0.0), (1.0, 0.0, 0.0), 0.42)),
+    Part("neck", Capsule((0.85, 0.0, 0.1), (1.45, 0.0, 0.8), 0.17), (0.5, 0.9)),
+    Part("head", Capsule((1.42, 0.0, 0.86), (1.9, 0.0, 0.72), 0.24)),
+    Part("tail", Capsule((-0.95, 0.0, 0.08), (-2.15, 0.0, 0.5), 0.09), (0.45, 0.8)),
+    Part("front_left", Capsule((0.72, 0.22, -0.2), (0.78, 0.32, -1.3), 0.13), (0.4, 0.7)),
+    Part("front_right", Capsule((0.72, -0.22, -0.2), (0.78, -0.32, -1.05), 0.13), (0.4, 0.7)),
+    Part("back_left", Capsule((-0.72, 0.22, -0.2), (-0.8, 0.32, -1.15), 0.15), (0.4, 0.7)),
+    Part("back_right", Capsule((-0.72, -0.22, -0.2), (-0.8, -0.32, -1.45), 0.15), (0.4, 0.7)),
+)
+CREATURE_BLEND = 0.15
+_Y, _Z = (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)
+#: Pose name -> {part: (bend angle in radians, rotation axis)}; the head follows the neck.
+CREATURE_POSES: dict[str, dict[str, tuple[float, tuple[float, float, float]]]] = {
+    "rest": {},
+    "walk": {"front_left": (0.5, _Y), "back_right": (0.4, _Y), "front_right": (-0.4, _Y),
+             "back_left": (-0.5, _Y), "tail": (0.6, _Z), "neck": (0.45, _Z)},
+    "graze": {"front_left": (-0.45, _Y), "front_right": (0.35, _Y), "back_left": (0.3, _Y),
+              "back_right": (-0.3, _Y), "neck": (0.9, _Y), "tail": (-0.5, _Y)},
+    "sit": {"back_left": (0.8, _Y), "back_right": (0.7, _Y), "front_left": (-0.25, _Y),
+            "front_right": (-0.3, _Y), "neck": (-0.6, _Z), "tail": (-0.7, _Z)},
 }
+
+
+def _creature_capsules() -> list[Capsule]:
+    return [p.capsule for p in CREATURE_PARTS]
+
+
+def creature_rest(spacing: float = 0.045) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rest mesh of the creature and the part index of each vertex (about 8,000 vertices)."""
+    caps = _creature_capsules()
+    v, f = mesh_implicit(capsule_field(caps, CREATURE_BLEND), (-2.3, -0.6, -1.65),
+                         (2.2, 0.6, 1.2), spacing)
+    return v, f, nearest_capsule(caps, v)
+
+
+def _rotation(axis: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    """Rotation matrices (m, 3, 3) about one unit axis by m angles (Rodrigues)."""
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    s, c = np.sin(angles)[:, None, None], np.cos(angles)[:, None, None]
+    return np.eye(3) + s * k + (1 - c) * (k @ k)
+
+
+def pose_creature(vertices: np.ndarray, parts: np.ndarray, pose: str) -> np.ndarray:
+    """Bend the rest mesh into ``pose``: a skinning deformation, one connectivity for every pose.
+
+    Each limb turns about a pivot on its axis; the angle ramps smoothly (smoothstep) from 0 to the
+    pose's angle over the limb's bend interval, so the surface stays connected and nearly isometric
+    away from the joints.
+    """
+    if pose not in CREATURE_POSES:
+        raise ValueError(f"unknown pose {pose!r}; choose from {', '.join(CREATURE_POSES)}")
+    out = vertices.copy()
+    names = [p.name for p in CREATURE_PARTS]
+    for name, (angle, axis) in CREATURE_POSES[pose].items():
+        i = names.index(name)
+        part = CREATURE_PARTS[i]
+        members = parts == i
+        if name == "neck":  # the head rides on the neck's end
+            members |= parts == names.index("head")
+        a, b = np.asarray(part.capsule.a), np.asarray(part.capsule.b)
+        length = float(np.linalg.norm(b - a))
+        d = (b - a) / length
+        s0, s1 = part.bend
+        pivot = a + s0 * length * d
+        p = out[members]
+        s = ((p - a) @ d) / length
+        w = np.clip((s - s0) / (s1 - s0), 0.0, 1.0)
+        w = w * w * (3 - 2 * w)
+        rot = _rotation(np.asarray(axis, float) / np.linalg.norm(axis), angle * w)
+        out[members] = pivot + np.einsum("mij,mj->mi", rot, p - pivot)
+    return out
+
+
+def creature(pose: str = "rest") -> tuple[np.ndarray, np.ndarray]:
+    v, f, parts = creature_rest()
+    return pose_creature(v, parts, pose), f
+
+
+def creature_parts() -> tuple[str, ...]:
+    return tuple(p.name for p in CREATURE_PARTS)
+
+
+def _rectangle() -> tuple[np.ndarray, np.ndarray]:
+    return grid(60, 40, 1.5, 1.0)
+
+
+# ------------------------------------------------------------------ the demo shapes in assets/
+DEMO_SHAPES: dict[str, Callable[[], tuple[np.ndarray, np.ndarray]]] = {
+    "spiky_blob": lambda: spiky_blob(6, 5),
+    "fig5_bar": fig5_bar,
+    **{f"creature_{pose}": (lambda pose=pose: creature(pose)) for pose in CREATURE_POSES},
+    "sphere": lambda: icosphere(4),
+    "rectangle": _rectangle,
+}
+#: Sets of shapes opened side by side (one connectivity: vertex i corresponds across them).
+DEMO_SETS = {"creature": tuple(f"creature_{pose}" for pose in CREATURE_POSES)}
 
 
 def demo_mesh(name: str = "spiky_blob") -> Mesh:
     """A demo shape as a cleaned mesh (from ``assets/`` if the file is there, else made now)."""
     if name not in DEMO_SHAPES:
         raise ValueError(f"unknown demo shape {name!r}; choose from {', '.join(DEMO_SHAPES)}")
+    path = ASSETS / f"{name}.ply"
+    if path.is_file():
+        from hks_viewer.core.mesh import load_mesh
+
+        return replace(load_mesh(path), name=name)
     v, f = DEMO_SHAPES[name]()
     return clean_mesh(v, f, name=name)
+
+
+def demo_set(name: str) -> list[Mesh]:
+    """The meshes of a demo set (e.g. the creature's poses), in order."""
+    if name not in DEMO_SETS:
+        raise ValueError(f"unknown demo set {name!r}; choose from {', '.join(DEMO_SETS)}")
+    return [demo_mesh(n) for n in DEMO_SETS[name]]
 
 
 def write_assets(folder: Path = ASSETS) -> list[Path]:
