@@ -48,6 +48,22 @@ def paper_times(evals: np.ndarray, n_times: int = 100, zero_modes: int | None = 
     return log_times(LN10x4 / nonzero[-1], LN10x4 / nonzero[0], n_times)
 
 
+def common_times(spectra_evals: list[np.ndarray], n_times: int = 100,
+                 zero_modes: list[int] | None = None) -> np.ndarray:
+    """Times shared by several shapes, so that their signatures are comparable (Fig. 8).
+
+    The paper's range of each shape, intersected: tmin the largest of the tmins (every shape has
+    enough eigenpairs there), tmax the smallest of the tmaxs. Shapes of very different sizes have
+    no overlap; then the first shape's range is used and distances across shapes mean little.
+    """
+    ranges = [paper_times(ev, 2, None if zero_modes is None else zero_modes[i])
+              for i, ev in enumerate(spectra_evals)]
+    lo, hi = max(r[0] for r in ranges), min(r[-1] for r in ranges)
+    if not lo < hi:
+        lo, hi = ranges[0][0], ranges[0][-1]
+    return log_times(lo, hi, n_times)
+
+
 def log_step(times: np.ndarray) -> float:
     """Δ log t of a uniform log-t grid (checked)."""
     lt = np.log(np.asarray(times, float))

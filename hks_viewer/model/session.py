@@ -125,6 +125,9 @@ class Session:
     eigen_index: int = 1
     features: np.ndarray | None = None
     colour: ColourScale = field(default_factory=ColourScale)
+    #: A scaled-HKS row from another shape on the same times: the similarity and matches views
+    #: then measure d[t1,t2] to it instead of to this shape's own pick (cross-shape, Fig. 8).
+    reference: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         self.mesh_changed = Event()
@@ -141,12 +144,15 @@ class Session:
         self.picks = []
         self.mesh_changed.emit()
 
-    def set_spectrum(self, spectrum: Spectrum) -> None:
-        """Install a computed spectrum: times by the paper's rule, t-range and t in the middle."""
+    def set_spectrum(self, spectrum: Spectrum, times: np.ndarray | None = None) -> None:
+        """Install a computed spectrum: times by the paper's rule (or the given common times),
+        t-range and t in the middle."""
         if spectrum.mesh is not self.mesh:  # e.g. components=largest kept one piece
             self.mesh = spectrum.mesh
         self.spectrum = spectrum
-        times = paper_times(spectrum.evals, self.settings.n_times, spectrum.zero_modes)
+        self.reference = None
+        if times is None:
+            times = paper_times(spectrum.evals, self.settings.n_times, spectrum.zero_modes)
         self.signatures = SignatureField(spectrum.evals, spectrum.evecs, times, area=spectrum.area())
         self.features = None
         lt = np.log(times)
@@ -240,17 +246,27 @@ class Session:
         x = self.picks[0]
         if self.view == "hks":
             return f.at(self.t, scaled=self.scaled) * (f.area if self.scaled else 1.0)
-        if self.view == "similarity":
-            return f.distance_from(x, *self.t_range) * f.area
-        if self.view == "matches":
-            d = f.distance_from(x, *self.t_range) * f.area
-            return (d <= self.threshold).astype(float)
+        if self.view in ("similarity", "matches"):
+            d = self.distance_field() * f.area
+            return d if self.view == "similarity" else (d <= self.threshold).astype(float)
         if self.view == "heat":
             return analysis.heat_kernel(spec.evals, spec.evecs, x, self.t)
         if self.view == "eigen":
             i = int(np.clip(self.eigen_index, 0, spec.k - 1))
             return spec.evecs[:, i] * np.sqrt(spec.area())
         return f.at(self.t)  # features: shown over the HKS at that t
+
+    def distance_field(self) -> np.ndarray:
+        """d[t1,t2] from the pick (or from the other shape's reference signature) to every vertex."""
+        f = self.signatures
+        if self.reference is None:
+            return f.distance_from(self.picks[0], *self.t_range)
+        w = f.window(*self.t_range)
+        return f.distance_to_signature(self.reference[w], w)
+
+    def best_match(self) -> int:
+        """The vertex whose signature over [t1,t2] is nearest the reference (or the pick)."""
+        return int(np.argmin(self.distance_field()))
 
     def scalar_label(self) -> str:
         if self.view == "hks":
