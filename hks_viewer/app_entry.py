@@ -10,7 +10,8 @@ def _parser() -> argparse.ArgumentParser:
     from hks_viewer.cli import _Parser
 
     p = _Parser(prog="hks-viewer", description="Heat Kernel Signature explorer")
-    p.add_argument("mesh", nargs="*", help="mesh file (a demo shape when none is given)")
+    p.add_argument("mesh", nargs="*", help="mesh file(s); several open side by side (a demo shape "
+                   "when none is given)")
     p.add_argument("--pick", type=int, action="append", default=[], metavar="V",
                    help="pick a vertex (file id); repeat to pin more")
     p.add_argument("--t-range", type=float, nargs=2, metavar=("T1", "T2"))
@@ -23,25 +24,46 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--state", metavar="FILE.json", help="restore a saved session")
     p.add_argument("--k", type=int, default=100)
     p.add_argument("--laplacian", choices=("cotan", "mesh", "robust"), default="cotan")
-    p.add_argument("--demo", default="spiky_blob", help="demo shape when no mesh is given")
+    p.add_argument("--demo", default="spiky_blob",
+                   help="demo shape when no mesh is given, or a set of poses side by side "
+                        "(e.g. --demo creature)")
     p.add_argument("--cache-dir")
     return p
 
 
-def _session_from(args):
+def _sources(args) -> list:
+    """The meshes to open: the files given, else the demo shape or the demo set's poses."""
+    from hks_viewer.core.errors import HKSError
+    from hks_viewer.core.shapes import DEMO_SETS, DEMO_SHAPES, demo_mesh, demo_set
+
+    if args.mesh:
+        return list(args.mesh)
+    if args.demo in DEMO_SETS:
+        return demo_set(args.demo)
+    if args.demo not in DEMO_SHAPES:
+        raise HKSError(f"unknown demo {args.demo!r}; choose from {', '.join([*DEMO_SHAPES, *DEMO_SETS])}")
+    return [demo_mesh(args.demo)]
+
+
+def _shapes_from(args):
+    """Headless: load, compute on common times and apply the picks to the first shape."""
     from hks_viewer.core.cache import SpectrumCache
     from hks_viewer.core.mesh import load_mesh
-    from hks_viewer.core.shapes import demo_mesh
     from hks_viewer.core.spectrum import compute_spectrum
-    from hks_viewer.model.session import Session, SpectrumSettings
+    from hks_viewer.model.session import SpectrumSettings
+    from hks_viewer.model.shapeset import ShapeSet
 
-    session = Session(settings=SpectrumSettings(laplacian=args.laplacian, k=args.k))
-    mesh = load_mesh(args.mesh[0]) if args.mesh else demo_mesh(args.demo)
-    session.set_mesh(mesh, args.mesh[0] if args.mesh else None)
-    session.set_spectrum(compute_spectrum(mesh, k=args.k, laplacian=args.laplacian,
-                                          cache=SpectrumCache(args.cache_dir)))
-    _apply_args(session, args)
-    return session
+    sources = _sources(args)
+    shapes = ShapeSet.of(len(sources), SpectrumSettings(laplacian=args.laplacian, k=args.k))
+    cache = SpectrumCache(args.cache_dir)
+    spectra = []
+    for member, src in zip(shapes.members, sources, strict=True):
+        mesh = load_mesh(src) if isinstance(src, str) else src
+        member.set_mesh(mesh, src if isinstance(src, str) else None)
+        spectra.append(compute_spectrum(mesh, k=args.k, laplacian=args.laplacian, cache=cache))
+    shapes.set_spectra(spectra)
+    _apply_args(shapes.members[0], args)
+    return shapes
 
 
 def _apply_args(session, args) -> None:
@@ -59,10 +81,18 @@ def _apply_args(session, args) -> None:
 def run_window(argv: list[str]) -> int:
     args = _parser().parse_args(argv)
     if args.screenshot:
-        from hks_viewer.app.scene import render_screenshot
+        from hks_viewer.app.scene import render_screenshot, render_views
+        from hks_viewer.core.errors import HKSError
 
-        session = _session_from(args)
-        render_screenshot(session, args.screenshot, size=tuple(args.size))
+        try:
+            shapes = _shapes_from(args)
+        except (HKSError, ValueError) as exc:
+            print(f"hks-viewer: error: {exc}", file=sys.stderr)
+            return 2
+        if len(shapes) == 1:
+            render_screenshot(shapes.members[0], args.screenshot, size=tuple(args.size))
+        else:
+            render_views(shapes.members, args.screenshot, size=tuple(args.size))
         print(f"wrote {args.screenshot}")
         return 0
     try:
@@ -79,11 +109,21 @@ def run_window(argv: list[str]) -> int:
         return 2
     from hks_viewer.app.window import MainWindow
     from hks_viewer.core.cache import SpectrumCache
-    from hks_viewer.core.shapes import demo_mesh
+    from hks_viewer.core.errors import HKSError
     from hks_viewer.model.session import SpectrumSettings, load_state
+    from hks_viewer.model.shapeset import MAX_SHAPES
 
+    try:
+        sources = _sources(args)
+    except HKSError as exc:
+        print(f"hks-viewer: error: {exc}", file=sys.stderr)
+        return 2
+    if len(sources) > MAX_SHAPES:
+        print(f"hks-viewer: error: at most {MAX_SHAPES} meshes side by side", file=sys.stderr)
+        return 2
     app = QApplication.instance() or QApplication(sys.argv[:1])
-    window = MainWindow(SpectrumCache(args.cache_dir), SpectrumSettings(laplacian=args.laplacian, k=args.k))
+    window = MainWindow(SpectrumCache(args.cache_dir), SpectrumSettings(laplacian=args.laplacian, k=args.k),
+                        n_views=1 if args.state else len(sources))
     window.show()
     if args.state:
         window.restore_state(load_state(args.state))
@@ -94,8 +134,5 @@ def run_window(argv: list[str]) -> int:
                 _apply_args(window.session, args)
 
             window.session.spectrum_changed.connect(apply_once)
-        window.open_mesh(args.mesh[0] if args.mesh else demo_mesh(args.demo))
-        if len(args.mesh) > 1:
-            window.status_label.setText(f"opened {args.mesh[0]}; side-by-side views of several meshes "
-                                        "are not there yet: open the others with File ▸ Open")
+        window.open_set(sources)
     return app.exec_()

@@ -15,17 +15,21 @@ from hks_viewer.model.session import SpectrumSettings
 
 
 class SpectrumJob(QThread):
-    """Loads a mesh (if given a path) and computes its spectrum; signals arrive on the GUI thread."""
+    """Loads meshes (when given paths) and computes their spectra, one after the other.
+
+    Signals arrive on the GUI thread; ``succeeded`` carries lists (meshes, spectra, paths) in the
+    order of the sources, and only once every shape is done.
+    """
 
     progress = pyqtSignal(str, float)
-    succeeded = pyqtSignal(object, object, object)  # mesh, spectrum, path
+    succeeded = pyqtSignal(object, object, object)  # meshes, spectra, paths
     failed = pyqtSignal(str)
     cancelled = pyqtSignal()
 
-    def __init__(self, source: str | Mesh, settings: SpectrumSettings, cache: SpectrumCache | None,
-                 parent=None):
+    def __init__(self, sources: list[str | Mesh], settings: SpectrumSettings,
+                 cache: SpectrumCache | None, parent=None):
         super().__init__(parent)
-        self.source = source
+        self.sources = list(sources)
         self.settings = settings
         self.cache = cache
         self._cancel = threading.Event()
@@ -35,18 +39,27 @@ class SpectrumJob(QThread):
 
     def run(self) -> None:  # runs in the worker thread
         try:
-            if isinstance(self.source, Mesh):
-                mesh, path = self.source, None
-            else:
-                self.progress.emit("reading", 0.0)
-                mesh, path = load_mesh(self.source), str(self.source)
-            s = self.settings
-            spec = compute_spectrum(mesh, k=s.k, laplacian=s.laplacian, boundary=s.boundary,
-                                    cache=self.cache, progress=self.progress.emit,
-                                    cancel=self._cancel.is_set)
-            if self._cancel.is_set():
-                raise Cancelled("computation cancelled")
-            self.succeeded.emit(spec.mesh, spec, path)
+            meshes, spectra, paths = [], [], []
+            n = len(self.sources)
+            for i, source in enumerate(self.sources):
+                def report(stage: str, fraction: float, i=i) -> None:
+                    label = stage if n == 1 else f"shape {i + 1}/{n}: {stage}"
+                    self.progress.emit(label, (i + fraction) / n)
+
+                if isinstance(source, Mesh):
+                    mesh, path = source, None
+                else:
+                    report("reading", 0.0)
+                    mesh, path = load_mesh(source), str(source)
+                s = self.settings
+                spec = compute_spectrum(mesh, k=s.k, laplacian=s.laplacian, boundary=s.boundary,
+                                        cache=self.cache, progress=report, cancel=self._cancel.is_set)
+                if self._cancel.is_set():
+                    raise Cancelled("computation cancelled")
+                meshes.append(spec.mesh)
+                spectra.append(spec)
+                paths.append(path)
+            self.succeeded.emit(meshes, spectra, paths)
         except Cancelled:
             self.cancelled.emit()
         except (HKSError, ValueError) as exc:

@@ -22,10 +22,17 @@ def polydata(mesh: Mesh) -> pv.PolyData:
 
 
 class SurfaceScene:
-    """The mesh coloured by the session's current field, pick markers, feature spheres, captions."""
+    """The mesh coloured by the session's current field, pick markers, feature spheres, captions.
 
-    def __init__(self, plotter: pv.Plotter):
+    One scene per subplot (``index`` = (row, column)): several shapes side by side each get one.
+    """
+
+    def __init__(self, plotter: pv.Plotter, index: tuple[int, int] = (0, 0), caption_size: int = 11):
         self.plotter = plotter
+        self.index = index
+        self.caption_size = caption_size
+        plotter.subplot(*index)
+        self.renderer = plotter.renderer
         self.poly: pv.PolyData | None = None
         self.actor = None
         self.scalar_bar = None
@@ -35,29 +42,38 @@ class SurfaceScene:
         self.marker_radius = 0.01
         plotter.set_background("white")
 
+    def _activate(self) -> None:
+        self.plotter.subplot(*self.index)
+
     def set_mesh(self, mesh: Mesh) -> None:
         """Replace the surface (keeps nothing of the previous mesh)."""
-        self.plotter.clear_actors()
+        self._activate()
+        self.renderer.clear_actors()
         self._markers, self._features = [], None
         self.poly = polydata(mesh)
         self.poly.point_data[SCALARS] = np.zeros(mesh.n_vertices)
+        bar_key = f"value {self.index[0]}.{self.index[1]}"  # scalar bars are keyed by title
+        if bar_key in self.plotter.scalar_bars:
+            self.plotter.remove_scalar_bar(bar_key, render=False)
         self.actor = self.plotter.add_mesh(
             self.poly, scalars=SCALARS, cmap="viridis", smooth_shading=True,
             show_scalar_bar=True, render_points_as_spheres=mesh.is_point_cloud, point_size=6,
-            scalar_bar_args={"title": "value", "vertical": True, "position_x": 0.88,
+            scalar_bar_args={"title": bar_key, "vertical": True, "position_x": 0.88,
                              "position_y": 0.1, "height": 0.8, "width": 0.06, "color": "black",
                              "fmt": "%.3g", "title_font_size": 14, "label_font_size": 12},
         )
-        self.scalar_bar = next(iter(self.plotter.scalar_bars.values()))
+        self.scalar_bar = self.plotter.scalar_bars[bar_key]
         diag = float(np.linalg.norm(np.ptp(mesh.vertices, axis=0)))
         self.marker_radius = 0.012 * diag
-        self._title = self.plotter.add_text("", position="upper_left", font_size=11, color="black")
-        self.plotter.reset_camera()
+        self._title = self.plotter.add_text("", position="upper_left", font_size=self.caption_size,
+                                            color="black")
+        self.renderer.reset_camera()
 
     def update(self, session: Session) -> tuple[float, float]:
         """Colours, markers and caption from the session's current view. Returns the colour range."""
         if self.poly is None or not session.ready:
             return (0.0, 1.0)
+        self._activate()
         values = np.asarray(session.scalars(), float)
         log = session.log_colour and session.log_allowed()
         if session.view == "matches":
@@ -96,7 +112,10 @@ class SurfaceScene:
         if session.view == "matches":
             line += f"   {int(values.sum())} matched (threshold {session.threshold:g})"
         picks = ", ".join(f"#{session.file_id(p)}" for p in session.picks)
-        return f"{session.mesh.name}: {line}\npicked {picks}"
+        what = "best match" if session.reference is not None else "picked"
+        if self.caption_size < 11:  # a narrow view beside others: one fact per line
+            return f"{session.mesh.name}\n" + line.replace("   ", "\n") + f"\n{what} {picks}"
+        return f"{session.mesh.name}: {line}\n{what} {picks}"
 
     def _set_markers(self, session: Session) -> None:
         """One sphere per pick, made once and moved afterwards (re-adding actors costs renders)."""
@@ -142,13 +161,48 @@ def render_screenshot(session: Session, path: str, size: tuple[int, int] = (1200
     plotter.close()
 
 
-def camera_state(plotter: pv.Plotter) -> dict:
+def grid_shape(n: int) -> tuple[int, int]:
+    """Rows and columns for n views side by side (one row up to four)."""
+    return (1, n) if n <= 4 else (2, (n + 1) // 2)
+
+
+def build_scenes(plotter: pv.Plotter, n: int) -> list[SurfaceScene]:
+    """One scene per subplot of a plotter made with ``shape=grid_shape(n)``."""
+    cols = grid_shape(n)[1]
+    size = 11 if n == 1 else 8
+    return [SurfaceScene(plotter, (i // cols, i % cols), caption_size=size) for i in range(n)]
+
+
+def render_views(sessions: list, path: str | None = None, size: tuple[int, int] = (1200, 900),
+                 camera: dict | None = None, link: bool = True) -> np.ndarray:
+    """Render several sessions side by side off-screen (the headless path of linked views).
+
+    Returns the image (h, w, 3); writes it to ``path`` when given.
+    """
+    plotter = pv.Plotter(off_screen=True, window_size=list(size), shape=grid_shape(len(sessions)),
+                         border=False)
+    scenes = build_scenes(plotter, len(sessions))
+    for scene, session in zip(scenes, sessions, strict=True):
+        scene.set_mesh(session.mesh)
+        scene.update(session)
+        if camera:
+            apply_camera(scene.renderer, camera)
+    if link and len(sessions) > 1 and not camera:
+        plotter.link_views()
+    image = plotter.screenshot(path, return_img=True)
+    plotter.close()
+    return image
+
+
+def camera_state(plotter) -> dict:
+    """Camera of a plotter (its active renderer) or of one renderer."""
     c = plotter.camera
     return {"position": list(c.position), "focal_point": list(c.focal_point), "up": list(c.up),
             "view_angle": float(c.view_angle)}
 
 
-def apply_camera(plotter: pv.Plotter, cam: dict) -> None:
+def apply_camera(plotter, cam: dict) -> None:
+    """Set the camera of a plotter (its active renderer) or of one renderer."""
     c = plotter.camera
     c.position, c.focal_point, c.up = cam["position"], cam["focal_point"], cam["up"]
     c.view_angle = cam.get("view_angle", c.view_angle)

@@ -42,13 +42,15 @@ from pyvistaqt import QtInteractor
 from superqt import QDoubleRangeSlider
 
 from hks_viewer.app.jobs import SpectrumJob
-from hks_viewer.app.scene import SurfaceScene, apply_camera, camera_state
+from hks_viewer.app.scene import apply_camera, build_scenes, camera_state, grid_shape
 from hks_viewer.core.cache import SpectrumCache
 from hks_viewer.core.export import write_ply
 from hks_viewer.core.mesh import Mesh
-from hks_viewer.core.shapes import DEMO_SHAPES, demo_mesh
+from hks_viewer.core.shapes import DEMO_SETS, DEMO_SHAPES, demo_mesh, demo_set
 from hks_viewer.core.topology import mesh_health
-from hks_viewer.model.session import COLORMAPS, VIEW_HELP, VIEWS, Session, SpectrumSettings
+from hks_viewer.model.session import COLORMAPS, VIEW_HELP, VIEWS, SpectrumSettings
+from hks_viewer.model.shapeset import MAX_SHAPES, SHAPE_COLOURS, ShapeSet
+from hks_viewer.model.tour import TOUR, TOUR_SHAPE, apply_step
 
 MESH_FILTER = "Meshes (*.obj *.ply *.off *.stl *.glb *.gltf *.xyz *.npz);;All files (*)"
 SLIDER_STEPS = 1000
@@ -56,15 +58,24 @@ RENDER_INTERVAL_MS = 30
 
 
 class MainWindow(QMainWindow):
-    """hks-viewer's window. ``cache=None`` uses the user cache; pass a SpectrumCache to override."""
+    """hks-viewer's window. ``cache=None`` uses the user cache; pass a SpectrumCache to override.
 
-    def __init__(self, cache: SpectrumCache | None = None, settings: SpectrumSettings | None = None):
+    ``n_views`` > 1 shows that many shapes side by side (Fig. 8): :meth:`open_set` fills them,
+    ``self.shapes`` keeps them in step and ``self.session`` is the first of them (the one the
+    controls read; the others mirror it).
+    """
+
+    def __init__(self, cache: SpectrumCache | None = None, settings: SpectrumSettings | None = None,
+                 n_views: int = 1):
         super().__init__()
         self.setWindowTitle("hks-viewer")
-        self.resize(1400, 900)
+        self.resize(1400 if n_views == 1 else 1700, 900)
         self.setAcceptDrops(True)
         self.cache = cache if cache is not None else SpectrumCache()
-        self.session = Session(settings=settings or SpectrumSettings())
+        self.shapes = ShapeSet.of(n_views, settings or SpectrumSettings())
+        self.session = self.shapes.members[0]
+        self.others: list[MainWindow] = []  # side-by-side windows opened from this one
+        self.tour_step: int | None = None
         self.job: SpectrumJob | None = None
         self.pending_state: dict | None = None
         self.qsettings = QSettings("hks-viewer", "hks-viewer")
@@ -72,11 +83,16 @@ class MainWindow(QMainWindow):
         self._press_pos = None
         self._last_clim = (0.0, 1.0)
 
-        self.plotter = QtInteractor(self)
+        self.plotter = QtInteractor(self, shape=grid_shape(n_views), border=n_views > 1)
         self.setCentralWidget(self.plotter.interactor)
-        self.scene = SurfaceScene(self.plotter)
+        self.scenes = build_scenes(self.plotter, n_views)
+        self.scene = self.scenes[0]
+        if n_views > 1:
+            self.plotter.link_views()
         self._build_controls()
         self._build_plot()
+        self._build_features_panel()
+        self._build_tour()
         self._build_status()
         self._build_menus()
         self._install_picking()
@@ -86,9 +102,12 @@ class MainWindow(QMainWindow):
         self._play_timer = QTimer(self, interval=60)
         self._play_timer.timeout.connect(self._advance_play)
 
+        self._mds_timer = QTimer(self, singleShot=True, interval=150)
+        self._mds_timer.timeout.connect(self._update_embedding)
+
         s = self.session
         s.spectrum_changed.connect(self._on_spectrum_changed)
-        s.picks_changed.connect(self._on_picks_changed)
+        self.shapes.picks_changed.connect(self._on_picks_changed)
         s.t_range_changed.connect(self._on_t_range_changed)
         s.t_changed.connect(self._on_t_changed)
         s.view_changed.connect(self._on_view_changed)
@@ -266,6 +285,109 @@ class MainWindow(QMainWindow):
         self.addDockWidget(Qt.BottomDockWidgetArea, dock)
         self.plot_dock = dock
 
+    def _build_features_panel(self) -> None:
+        """Figs. 9–10: the features of every shape embedded by classical MDS of d[t1,t2]."""
+        self.mds_plot = pg.PlotWidget()
+        self.mds_plot.setLabel("bottom", "MDS 1")
+        self.mds_plot.setLabel("left", "MDS 2")
+        self.mds_plot.showGrid(x=True, y=True, alpha=0.2)
+        self.mds_plot.setMinimumWidth(260)
+        self.mds_dots = pg.ScatterPlotItem(size=11, hoverable=True)
+        self.mds_dots.sigClicked.connect(self._on_mds_clicked)
+        self.mds_plot.addItem(self.mds_dots)
+        self.mds_title = QLabel("feature points by signature (classical MDS); click a dot")
+        self.mds_title.setWordWrap(True)
+        box = QWidget()
+        lay = QVBoxLayout(box)
+        lay.setContentsMargins(2, 2, 2, 2)
+        lay.addWidget(self.mds_title)
+        lay.addWidget(self.mds_plot)
+        dock = QDockWidget("Features (MDS)", self)
+        dock.setObjectName("features")
+        dock.setWidget(box)
+        dock.setFeatures(QDockWidget.DockWidgetMovable | QDockWidget.DockWidgetFloatable
+                         | QDockWidget.DockWidgetClosable)
+        self.addDockWidget(Qt.BottomDockWidgetArea, dock)
+        self.splitDockWidget(self.plot_dock, dock, Qt.Horizontal)
+        self.features_dock = dock
+        self.embedding = None
+
+    def _update_embedding(self) -> None:
+        if not self.shapes.ready or not self.features_dock.isVisible():
+            return
+        s = self.session
+        t = s.t if s.view == "features" else None
+        emb = self.shapes.feature_embedding(t)
+        self.embedding = emb
+        spots = [{"pos": tuple(p), "data": (int(i), int(v)), "brush": pg.mkBrush(SHAPE_COLOURS[i]),
+                  "pen": pg.mkPen("k", width=0.5)} for p, i, v in zip(emb.points, emb.shape, emb.vertex,
+                                                                      strict=True)]
+        self.mds_dots.setData(spots)
+        per = np.bincount(emb.shape, minlength=len(self.shapes))
+        names = ", ".join(f"<span style='color:{SHAPE_COLOURS[i]}'>{m.mesh.name}</span> {per[i]}"
+                          for i, m in enumerate(self.shapes.members))
+        self.mds_title.setText(f"features at t = {emb.t:.3g}, embedded by d[{emb.t_range[0]:.3g}, "
+                               f"{emb.t_range[1]:.3g}]: {names}")
+
+    def _on_mds_clicked(self, _item, points, *_args) -> None:
+        if not points:
+            return
+        shape, vertex = points[0].data()
+        self.shapes.pick(shape, vertex)
+
+    def _build_tour(self) -> None:
+        box = QWidget()
+        lay = QVBoxLayout(box)
+        self.tour_title = QLabel()
+        self.tour_title.setStyleSheet("font-weight: bold;")
+        self.tour_text = QLabel()
+        self.tour_text.setWordWrap(True)
+        row = QHBoxLayout()
+        self.tour_back = QPushButton("◀ Back")
+        self.tour_next = QPushButton("Next ▶")
+        self.tour_back.clicked.connect(lambda: self.show_tour_step(self.tour_step - 1))
+        self.tour_next.clicked.connect(lambda: self.show_tour_step(self.tour_step + 1))
+        row.addWidget(self.tour_back)
+        row.addWidget(self.tour_next)
+        lay.addWidget(self.tour_title)
+        lay.addWidget(self.tour_text)
+        lay.addLayout(row)
+        dock = QDockWidget("Guided tour", self)
+        dock.setObjectName("tour")
+        dock.setWidget(box)
+        self.addDockWidget(Qt.RightDockWidgetArea, dock)
+        dock.hide()
+        self.tour_dock = dock
+
+    def start_tour(self) -> None:
+        """The paper's storyline on the Fig. 5 bar, one step at a time (Help ▸ Guided tour)."""
+        if len(self.shapes) > 1:
+            QMessageBox.information(self, "hks-viewer", "The tour runs in a window with one view: "
+                                    "start it from the main window.")
+            return
+        self.tour_dock.show()
+        if self.session.ready and self.session.mesh.name == TOUR_SHAPE:
+            self.show_tour_step(0)
+            return
+
+        def begin() -> None:
+            self.session.spectrum_changed.disconnect(begin)
+            self.show_tour_step(0)
+
+        self.session.spectrum_changed.connect(begin)
+        self.open_mesh(demo_mesh(TOUR_SHAPE))
+
+    def show_tour_step(self, i: int) -> None:
+        i = int(np.clip(i, 0, len(TOUR) - 1))
+        self.tour_step = i
+        step = TOUR[i]
+        self.tour_title.setText(f"{i + 1}/{len(TOUR)}  {step.title}")
+        self.tour_text.setText(step.text)
+        self.tour_back.setEnabled(i > 0)
+        self.tour_next.setEnabled(i < len(TOUR) - 1)
+        if self.session.ready and self.session.mesh.name == TOUR_SHAPE:
+            apply_step(self.session, step)
+
     def _build_status(self) -> None:
         self.status_label = QLabel("")
         self.progress = QProgressBar(maximum=1000)
@@ -283,9 +405,14 @@ class MainWindow(QMainWindow):
         m = self.menuBar().addMenu("&File")
         self._action(m, "&Open…", self.open_dialog, QKeySequence.Open)
         self.recent_menu = m.addMenu("Open &Recent")
+        self._action(m, "Open side &by side…", self.open_side_by_side_dialog, "Ctrl+Shift+O")
         demos = m.addMenu("&Demo shapes")
         for name in DEMO_SHAPES:
             self._action(demos, name, lambda _=False, n=name: self.open_mesh(demo_mesh(n)))
+        demos.addSeparator()
+        for name, members in DEMO_SETS.items():
+            self._action(demos, f"{name} ({len(members)} poses side by side)",
+                         lambda _=False, n=name: self.open_side_by_side(demo_set(n)))
         m.addSeparator()
         self._action(m, "Save &screenshot…", self.screenshot_dialog, "Ctrl+S")
         self._action(m, "Export &curves…", self.export_curves_dialog)
@@ -296,10 +423,16 @@ class MainWindow(QMainWindow):
         self._action(m, "&Quit", self.close, QKeySequence.Quit)
         v = self.menuBar().addMenu("&View")
         self._action(v, "Mesh &health report…", self.show_health)
-        self._action(v, "&Reset camera", lambda: (self.plotter.reset_camera(), self.plotter.render()))
+        self._action(v, "&Reset camera", self.reset_cameras)
+        if len(self.shapes) > 1:
+            link = self._action(v, "&Link cameras", self._on_link_cameras)
+            link.setCheckable(True)
+            link.setChecked(True)
+        v.addAction(self.features_dock.toggleViewAction())
         h = self.menuBar().addMenu("&Help")
         self._action(h, "About this &view", lambda: QMessageBox.information(
-            self, self.session.view, VIEW_HELP[self.session.view]))
+            self, self.session.view, VIEW_HELP[self.session.view]), "F1")
+        self._action(h, "Guided &tour", self.start_tour)
         self._action(h, "&About hks-viewer", lambda: QMessageBox.about(
             self, "hks-viewer", "Heat Kernel Signature explorer (Sun, Ovsjanikov & Guibas, SGP 2009)."))
         self._refresh_recent()
@@ -312,29 +445,77 @@ class MainWindow(QMainWindow):
         menu.addAction(a)
         return a
 
+    def reset_cameras(self) -> None:
+        for scene in self.scenes:
+            scene.renderer.reset_camera()
+        self.plotter.render()
+
+    def _on_link_cameras(self, on: bool) -> None:
+        if on:
+            self.plotter.link_views()
+        else:
+            cam = camera_state(self.scenes[0].renderer)
+            self.plotter.unlink_views()  # each view gets its own camera, starting where it was
+            for scene in self.scenes:
+                apply_camera(scene.renderer, cam)
+        self.plotter.render()
+
     # ================================================================ opening and computing
     def open_mesh(self, source: str | Mesh) -> None:
-        """Load (path) and compute the spectrum in the background; the open mesh stays until then."""
+        """Load (path) and compute the spectrum in the background; the open mesh stays until then.
+
+        A window with several views takes one mesh per view: use :meth:`open_set`.
+        """
+        if len(self.shapes) > 1:
+            self.open_side_by_side([source])
+            return
+        self.open_set([source])
+
+    def open_set(self, sources: list[str | Mesh]) -> None:
+        """Load and compute one mesh per view (in the background, the open meshes stay until then)."""
+        if len(sources) != len(self.shapes):
+            raise ValueError(f"this window shows {len(self.shapes)} shapes, got {len(sources)}")
         if self.job is not None:
             self.cancel_job()
             self.job.wait(5000)
         self._apply_spectrum_controls()
-        self.job = SpectrumJob(source, SpectrumSettings(**vars(self.session.settings)), self.cache, self)
+        source = sources[0]
+        self.job = SpectrumJob(sources, SpectrumSettings(**vars(self.session.settings)), self.cache, self)
         self.job.progress.connect(self._on_job_progress)
         self.job.succeeded.connect(self._on_job_done)
         self.job.failed.connect(self._on_job_failed)
         self.job.cancelled.connect(self._on_job_cancelled)
         self.job.finished.connect(self._on_job_finished)
         name = source.name if isinstance(source, Mesh) else Path(source).name
+        if len(sources) > 1:
+            name += f" and {len(sources) - 1} more"
         self.status_label.setText(f"computing the spectrum of {name}…")
         self.progress.setValue(0)
         self.progress.show()
         self.cancel_button.show()
         self.job.start()
 
+    def open_side_by_side(self, sources: list[str | Mesh]) -> MainWindow | None:
+        """A new window with one view per source (this one stays as it is)."""
+        if not 1 <= len(sources) <= MAX_SHAPES:
+            QMessageBox.warning(self, "hks-viewer", f"side by side takes 1 to {MAX_SHAPES} meshes")
+            return None
+        self._apply_spectrum_controls()
+        w = MainWindow(self.cache, SpectrumSettings(**vars(self.session.settings)), n_views=len(sources))
+        self.others.append(w)
+        w.show()
+        w.open_set(list(sources))
+        return w
+
+    def open_side_by_side_dialog(self) -> None:
+        folder = self.qsettings.value("last_dir", str(Path.home()))
+        paths, _ = QFileDialog.getOpenFileNames(self, "Open meshes side by side", folder, MESH_FILTER)
+        if paths:
+            self.open_side_by_side(paths)
+
     def recompute(self) -> None:
-        if self.session.mesh is not None:
-            self.open_mesh(self.session.mesh_path or self.session.mesh)
+        if all(m.mesh is not None for m in self.shapes.members):
+            self.open_set([m.mesh_path or m.mesh for m in self.shapes.members])
 
     def cancel_job(self) -> None:
         if self.job is not None:
@@ -349,16 +530,25 @@ class MainWindow(QMainWindow):
         self.progress.setFormat(f"{stage} %p%")
         self.progress.setValue(int(1000 * fraction))
 
-    def _on_job_done(self, mesh, spectrum, path) -> None:
-        s = self.session
-        if mesh is not s.mesh:
-            s.set_mesh(mesh, path)
-            self.scene.set_mesh(mesh)
-            if path:
-                self._remember(path)
-        s.set_spectrum(spectrum)
-        hit = "cache hit" if spectrum.cache_hit else f"computed in {sum(spectrum.timings.values()):.1f} s"
-        self.status_label.setText(f"{mesh.name}: {mesh.n_vertices} vertices, k={spectrum.k}, {hit}")
+    def _on_job_done(self, meshes, spectra, paths) -> None:
+        for member, scene, mesh, path in zip(self.shapes.members, self.scenes, meshes, paths,
+                                             strict=True):
+            if mesh is not member.mesh:
+                member.set_mesh(mesh, path)
+                scene.set_mesh(mesh)
+                if path:
+                    self._remember(path)
+        self.shapes.set_spectra(spectra)
+        if len(self.shapes) > 1:
+            self._on_spectrum_changed()  # the first member announced itself before the others
+            if self._cameras_linked():
+                self.plotter.link_views()
+        spectrum, mesh = spectra[0], meshes[0]
+        hits = sum(s.cache_hit for s in spectra)
+        secs = sum(sum(s.timings.values()) for s in spectra)
+        hit = "cache hit" if hits == len(spectra) else f"computed in {secs:.1f} s"
+        names = mesh.name if len(meshes) == 1 else f"{len(meshes)} shapes"
+        self.status_label.setText(f"{names}: {mesh.n_vertices} vertices, k={spectrum.k}, {hit}")
         if self.pending_state is not None:
             state, self.pending_state = self.pending_state, None
             self.apply_state(state)
@@ -376,8 +566,14 @@ class MainWindow(QMainWindow):
         self.job = None
 
     # ================================================================== session → views
+    def _cameras_linked(self) -> bool:
+        acts = [a for a in self.findChildren(QAction) if a.text() == "&Link cameras"]
+        return bool(acts) and acts[0].isChecked()
+
     def _on_spectrum_changed(self) -> None:
         s = self.session
+        if not self.shapes.ready:
+            return
         self._set_enabled(True)
         self._syncing = True
         self.eigen_spin.setMaximum(s.spectrum.k - 1)
@@ -393,6 +589,7 @@ class MainWindow(QMainWindow):
         self._update_picks_label()
         self._update_help()
         self._recolour_now()
+        self._update_embedding()
 
     def _on_picks_changed(self) -> None:
         self._redraw_curves()
@@ -402,6 +599,7 @@ class MainWindow(QMainWindow):
     def _on_t_range_changed(self) -> None:
         self._sync_time_controls()
         self._schedule_recolour()
+        self._mds_timer.start()
 
     def _on_t_changed(self) -> None:
         self._sync_time_controls()
@@ -418,6 +616,8 @@ class MainWindow(QMainWindow):
         self._syncing = False
         self._update_help()
         self._schedule_recolour()
+        if s.view == "features":
+            self._mds_timer.start()
 
     def _update_help(self) -> None:
         s = self.session
@@ -432,8 +632,10 @@ class MainWindow(QMainWindow):
             self._render_timer.start()
 
     def _recolour_now(self) -> None:
-        if not self.session.ready:
+        if not self.shapes.ready:
             return
+        for scene, member in zip(self.scenes[1:], self.shapes.members[1:], strict=True):
+            scene.update(member)
         self._last_clim = self.scene.update(self.session)
         if self.session.colour.mode != "fixed":
             self._syncing = True
@@ -451,16 +653,18 @@ class MainWindow(QMainWindow):
         if not s.ready:
             return
         x = np.log10(s.times)
-        for i, (v, y) in enumerate(s.curves()):
-            c = self.plot.plot(x, y, pen=pg.mkPen(s.pick_colour(i), width=2),
-                               name=f"#{s.file_id(v)}")
-            self.curves.append(c)
+        for label, colour, y in self.shapes.curves():
+            self.curves.append(self.plot.plot(x, y, pen=pg.mkPen(colour, width=2), name=label))
 
     def _update_picks_label(self) -> None:
-        s = self.session
-        parts = [f"<span style='color:{s.pick_colour(i)}'>■</span> #{s.file_id(p)}"
-                 for i, p in enumerate(s.picks)]
-        self.picks_label.setText("  ".join(parts))
+        if len(self.shapes) == 1:
+            s = self.session
+            parts = [f"<span style='color:{s.pick_colour(i)}'>■</span> #{s.file_id(p)}"
+                     for i, p in enumerate(s.picks)]
+        else:
+            parts = [f"<span style='color:{colour}'>■</span> {label}"
+                     for label, colour, _ in self.shapes.curves()]
+        self.picks_label.setText("  ".join(parts) if len(self.shapes) == 1 else "<br>".join(parts))
 
     def _sync_time_controls(self) -> None:
         """Slider, spin boxes, plot region and t line from the session (no feedback loops)."""
@@ -532,12 +736,13 @@ class MainWindow(QMainWindow):
         self.t_slider.setValue(0 if v > SLIDER_STEPS else v)
 
     def _goto_vertex(self) -> None:
+        src = self.shapes.source
         try:
-            (v,) = self.session.mesh.to_clean_ids(self.goto_spin.value())
+            (v,) = self.shapes.members[src].mesh.to_clean_ids(self.goto_spin.value())
         except Exception as exc:
             self.status_label.setText(str(exc))
             return
-        self.session.pick(int(v))
+        self.shapes.pick(src, int(v))
 
     def _set_enabled(self, on: bool) -> None:
         for w in (self.view_combo, self.t_slider, self.range_slider, self.play_button):
@@ -580,47 +785,63 @@ class MainWindow(QMainWindow):
                     self._hover_timer.start()
         return super().eventFilter(obj, event)
 
+    def view_at(self, x: int, y: int) -> int | None:
+        """Which of the side-by-side views holds display position (x, y)."""
+        width, height = self.plotter.ren_win.GetSize()
+        for i, scene in enumerate(self.scenes):
+            x0, y0, x1, y1 = scene.renderer.GetViewport()
+            if x0 * width <= x < x1 * width and y0 * height <= y < y1 * height:
+                return i
+        return None
+
     def pick_at(self, x: int, y: int) -> int | None:
-        """The visible vertex under display position (x, y) (VTK pixels, origin bottom left)."""
-        actor = self.scene.actor
-        if actor is None or self.session.mesh is None:
+        """The visible vertex under display position (x, y) (VTK pixels, origin bottom left) in
+        whichever view is there; :meth:`view_at` says which."""
+        i = self.view_at(x, y)
+        if i is None:
+            return None
+        scene, mesh = self.scenes[i], self.shapes.members[i].mesh
+        actor = scene.actor
+        if actor is None or mesh is None:
             return None
         self.picker.InitializePickList()
         self.picker.AddPickList(actor)
         if self._locator_for is not actor:
+            self.picker.RemoveAllLocators()
             locator = vtk.vtkStaticCellLocator()
-            locator.SetDataSet(self.scene.poly)
+            locator.SetDataSet(scene.poly)
             locator.BuildLocator()
             self.picker.AddLocator(locator)
             self._locator_for = actor
-        if not self.picker.Pick(x, y, 0, self.plotter.renderer):
+        if not self.picker.Pick(x, y, 0, scene.renderer):
             return None
         cell = self.picker.GetCellId()
         if cell < 0:
             return None
-        if self.session.mesh.is_point_cloud:
+        if mesh.is_point_cloud:
             return int(self.picker.GetPointId())
-        corners = self.session.mesh.faces[cell]
+        corners = mesh.faces[cell]
         pos = np.array(self.picker.GetPickPosition())
-        return int(corners[np.argmin(np.linalg.norm(self.session.mesh.vertices[corners] - pos, axis=1))])
+        return int(corners[np.argmin(np.linalg.norm(mesh.vertices[corners] - pos, axis=1))])
 
     def _on_release(self, pos: tuple[int, int], shift: bool) -> None:
         start, self._press_pos = self._press_pos, None
         if start is None or abs(pos[0] - start[0]) + abs(pos[1] - start[1]) > 3:
             return  # a drag rotates; it does not pick
         v = self.pick_at(*pos)
-        if v is not None and self.session.ready:
-            self.session.pick(v, add=shift)
+        if v is not None and self.shapes.ready:
+            self.shapes.pick(self.view_at(*pos), v, add=shift)
 
     def _hover_now(self) -> None:
-        if self._hover_pos is None or not self.session.ready:
+        if self._hover_pos is None or not self.shapes.ready:
             return
         v = self.pick_at(*self._hover_pos)
         if v is None:
             return
-        s = self.session
+        i = self.view_at(*self._hover_pos)
+        s = self.shapes.members[i]
         p = s.mesh.vertices[v]
-        value = self.scene.poly.point_data["values"][v]
+        value = self.scenes[i].poly.point_data["values"][v]
         self.status_label.setText(f"vertex #{s.file_id(v)}  ({p[0]:.4g}, {p[1]:.4g}, {p[2]:.4g})  "
                                   f"{s.scalar_label()} = {value:.5g}")
 

@@ -5,6 +5,8 @@ Vertex indices here are our (cleaned) indices; the CLI and the window translate 
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 import scipy.sparse as sp
 
@@ -81,6 +83,21 @@ def two_ring(mesh: Mesh) -> sp.csr_matrix:
     return ring2
 
 
+_RINGS: dict[int, tuple[weakref.ref, sp.coo_matrix]] = {}
+
+
+def _two_ring_of(mesh: Mesh) -> sp.coo_matrix:
+    """The 2-ring of a mesh, built once per mesh object (the features panel asks at every move)."""
+    hit = _RINGS.get(id(mesh))
+    if hit is not None and hit[0]() is mesh:
+        return hit[1]
+    for key in [k for k, (ref, _) in _RINGS.items() if ref() is None]:
+        del _RINGS[key]
+    ring = two_ring(mesh).tocoo()
+    _RINGS[id(mesh)] = (weakref.ref(mesh), ring)
+    return ring
+
+
 def feature_points(mesh: Mesh, values: np.ndarray) -> np.ndarray:
     """Vertices x with values[x] > values[y] for every y in the 2-ring of x (§5.1, Fig. 9a).
 
@@ -90,7 +107,7 @@ def feature_points(mesh: Mesh, values: np.ndarray) -> np.ndarray:
     order = np.lexsort((-np.arange(n), values))  # ascending value, then descending index
     rank = np.empty(n, np.int64)
     rank[order] = np.arange(n)
-    ring = two_ring(mesh).tocoo()
+    ring = _two_ring_of(mesh)
     best = np.full(n, -1, np.int64)
     np.maximum.at(best, ring.row, rank[ring.col])
     return np.flatnonzero(rank > best)

@@ -80,6 +80,8 @@ class ShapeSet:
         finally:
             self._mirroring = False
         self.source = 0
+        for what in ("t_range", "t", "view"):  # whatever the first member was set to meanwhile
+            self._mirror(0, what)
         self._update_references()
 
     # ------------------------------------------------------------------------ picks
