@@ -17,7 +17,7 @@ import numpy as np
 
 from hks_viewer.core.errors import Cancelled, HKSError
 
-SUBCOMMANDS = ("compute", "info", "cache", "features")
+SUBCOMMANDS = ("compute", "info", "cache", "features", "figure")
 
 
 class UsageError(HKSError):
@@ -75,7 +75,18 @@ def build_parser() -> dict[str, argparse.ArgumentParser]:
     features.add_argument("--t", type=float, help="time (default: 3/4 of the way along log t)")
     features.add_argument("--times", type=int, default=100)
     features.add_argument("--out", help="write the file's vertex ids as a JSON list")
-    return {"compute": compute, "info": info, "cache": cache, "features": features}
+
+    figure = _Parser(prog="hks-viewer figure",
+                     description="reproduce the paper's figures headless (PNG) and Table 1 (Markdown)")
+    figure.add_argument("which", nargs="+", metavar="{1,...,9,table1,all}",
+                        help="figure numbers, table1, or all")
+    figure.add_argument("--out", required=True, help="output folder")
+    figure.add_argument("--meshes", default=None,
+                        help="folder with the paper's shapes (default ../shared/meshes beside the "
+                             "checkout; demo shapes where a mesh is absent)")
+    figure.add_argument("--k", type=int, default=300)
+    _add_cache_args(figure)
+    return {"compute": compute, "info": info, "cache": cache, "features": features, "figure": figure}
 
 
 def _cache_from(args):
@@ -223,6 +234,18 @@ def cmd_features(args) -> int:
     return 0
 
 
+def cmd_figure(args) -> int:
+    try:
+        from hks_viewer.app.figures import DEFAULT_MESHES, make_figures
+    except ImportError as exc:
+        raise UsageError(f"hks-viewer figure needs the GUI extras (pip install 'hks-viewer[gui]'): "
+                         f"{exc}") from None
+    t0 = time.perf_counter()
+    make_figures(args.which, args.out, args.meshes or DEFAULT_MESHES, cache=_cache_from(args), k=args.k)
+    print(f"done in {time.perf_counter() - t0:.0f} s")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     warnings.simplefilter("default")
@@ -231,7 +254,7 @@ def main(argv: list[str] | None = None) -> int:
         if argv and argv[0] in SUBCOMMANDS:
             args = parsers[argv[0]].parse_args(argv[1:])
             return {"compute": cmd_compute, "info": cmd_info, "cache": cmd_cache,
-                    "features": cmd_features}[argv[0]](args)
+                    "features": cmd_features, "figure": cmd_figure}[argv[0]](args)
         if argv and argv[0] in ("-h", "--help"):
             print(_HELP)
             return 0
@@ -259,5 +282,6 @@ _HELP = """usage: hks-viewer [MESH ...]                 open the window (a demo 
        hks-viewer info MESH                     mesh health report
        hks-viewer features MESH [--out F.json]  feature points (file vertex ids)
        hks-viewer cache {info,clear}            the spectrum cache
+       hks-viewer figure {1..9,table1,all} --out DIR   the paper's figures, headless
 
 'hks-viewer SUBCOMMAND --help' lists each subcommand's options."""

@@ -210,3 +210,35 @@ def correspondence_accuracy(source: SignatureField, target: SignatureField, targ
             "within_geodesic": float(np.mean(along <= radius)),
             "within_euclidean": float(np.mean(euclid <= radius)),
             "best": best}
+
+
+def heat_kernel_locality(mesh: Mesh, evals: np.ndarray, evecs: np.ndarray, mass: np.ndarray,
+                         source: int, radius: float, times: np.ndarray, k_region: int = 200,
+                         cache=None) -> dict:
+    """Fig. 2: the heat kernel of a neighbourhood D of x against the one of the whole shape.
+
+    D is the ball of edge-path radius ``radius`` around x; k^D is its heat kernel with Dirichlet
+    conditions on ∂D (heat that leaves D is lost). Returns D's vertex mask, k^D_t(x, ·) on D at
+    each time (n_D, T) and the A-weighted L2 difference ‖kₜ(x, ·) − k^D_t(x, ·)‖ (T,), with k^D
+    taken as zero outside D. The difference stays tiny until heat from x reaches ∂D.
+    """
+    from scipy.sparse.csgraph import dijkstra
+
+    from hks_viewer.core.mesh import submesh
+    from hks_viewer.core.spectrum import compute_spectrum
+
+    dist = dijkstra(edge_graph(mesh), indices=int(source), limit=radius)
+    inside = np.isfinite(dist)
+    region = submesh(mesh, inside, note="heat-kernel neighbourhood (Fig. 2)")
+    spec_d = compute_spectrum(region, k=min(k_region, region.n_vertices // 2), boundary="dirichlet",
+                              cache=cache)
+    src_d = int(np.cumsum(inside)[source] - 1)
+    times = np.asarray(times, float)
+    decay = np.exp(-np.outer(evals, times))  # (k, T)
+    full = evecs @ (decay * evecs[source][:, None])  # (n, T)
+    kd = spec_d.evecs @ (np.exp(-np.outer(spec_d.evals, times)) * spec_d.evecs[src_d][:, None])
+    diff = full.copy()
+    diff[inside] -= kd
+    error = np.sqrt(mass @ (diff * diff))
+    return {"inside": inside, "kernel": kd, "error": error,
+            "norm": np.sqrt(mass @ (full * full)), "region": region}

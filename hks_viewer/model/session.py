@@ -128,6 +128,9 @@ class Session:
     #: A scaled-HKS row from another shape on the same times: the similarity and matches views
     #: then measure d[t1,t2] to it instead of to this shape's own pick (cross-shape, Fig. 8).
     reference: np.ndarray | None = None
+    #: (values (n,), label): a field computed elsewhere (a figure's curvature, |φ|, k^D) shown
+    #: instead of the view's own; None for the view's field.
+    custom_field: tuple[np.ndarray, str] | None = None
 
     def __post_init__(self) -> None:
         self.mesh_changed = Event()
@@ -242,6 +245,8 @@ class Session:
 
     def scalars(self) -> np.ndarray:
         """The per-vertex field the current view colours the surface with, (n,)."""
+        if self.custom_field is not None:
+            return self.custom_field[0]
         f, spec = self.signatures, self.spectrum
         x = self.picks[0]
         if self.view == "hks":
@@ -269,6 +274,8 @@ class Session:
         return int(np.argmin(self.distance_field()))
 
     def scalar_label(self) -> str:
+        if self.custom_field is not None:
+            return self.custom_field[1]
         if self.view == "hks":
             return "k_t(x,x) · area / H(t)" if self.scaled else "k_t(x,x)"
         return {"similarity": "d · area", "matches": "matched", "heat": "k_t(x, ·)",
