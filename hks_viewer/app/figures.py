@@ -328,7 +328,8 @@ def figure_6(ctx: FigureContext) -> Path:
     _image(a, left, f"t1, t2 small: [{times[0]:.3g}, {_pct(times, 0.3):.3g}]")
     _image(b, right, f"t1 small, t2 large: [{times[0]:.3g}, {times[-1]:.3g}]")
     return _save(ctx, fig, "fig6", f"Fig. 6 on {mesh.name}: d[t1,t2] to the marked point, red (similar) "
-                 "to blue; at small scales every similar tip is red, at all scales only the point itself")
+                 "to blue; at small scales every tip is red, at all scales only the points whose whole "
+                 "surroundings resemble the pick's")
 
 
 def figure_7(ctx: FigureContext) -> Path:
