@@ -121,6 +121,29 @@ def test_bands_match_dense_on_a_bumpy_surface(monkeypatch):
         assert report.orthonormality_error < 1e-8
 
 
+@pytest.mark.parametrize("backend", ["superlu", "cholmod"])
+def test_both_factorisations_give_the_dense_spectrum_and_the_inertia(monkeypatch, backend):
+    if backend == "cholmod":
+        pytest.importorskip("sksparse.cholmod", reason="CHOLMOD (optional extra) not installed")
+    monkeypatch.setenv("HKS_VIEWER_FACTOR", backend)
+    v, f = icosphere(3)
+    v = v * (1 + 0.15 * np.sin(4 * v[:, :1]))
+    op = build_operator(clean_mesh(v, f))
+    dense = sla.eigh(op.stiffness.toarray(), np.diag(op.mass), eigvals_only=True)
+    sigma = 0.5 * (dense[40] + dense[41])
+    factor = eigensolver.ShiftedFactor(op.stiffness.tocsr(), op.mass, sigma)
+    assert factor.backend.lower() == backend
+    assert factor.negative_pivots == 41  # Sylvester: eigenvalues below the shift
+    b = np.random.default_rng(0).standard_normal(len(op.mass))
+    x = factor.solve(b)
+    np.testing.assert_allclose((op.stiffness - sigma * sp.diags(op.mass)) @ x, b, atol=1e-8)
+    monkeypatch.setattr(eigensolver, "DENSE_LIMIT", 100)
+    evals, _vecs, report = eigensolver.solve_eigenpairs(op.stiffness, op.mass, 120, band_size=30,
+                                                        workers=1)
+    assert backend in report.method.lower()
+    np.testing.assert_allclose(evals, dense[:120], rtol=1e-8, atol=1e-9)
+
+
 def test_several_pieces_give_one_zero_mode_each():
     v1, f1 = icosphere(3)
     v2, f2 = icosphere(3, radius=0.5)

@@ -375,7 +375,8 @@ def figure_8(ctx: FigureContext) -> Path:
     rows = []
     for window in ((times[0], _pct(times, 0.5)), (times[0], times[-1])):
         first.set_t_range(*window)
-        rows.append([render_views([m], size=(520, 520), camera=_camera(m.mesh)) for m in ss.members])
+        rows.append([render_views([m], size=(640, 640), camera=_camera(m.mesh, zoom=1.2))
+                     for m in ss.members])
     picks = np.random.default_rng(0).choice(first.mesh.n_vertices, 300, replace=False)
     acc = [analysis.correspondence_accuracy(first.signatures, m.signatures, m.mesh, picks)["within_geodesic"]
            for m in ss.members[1:]]
@@ -425,30 +426,36 @@ def figure_9(ctx: FigureContext) -> Path:
 
 def table_1(ctx: FigureContext) -> Path:
     """Our stage timings (fresh, no cache) next to the paper's Table 1, as Markdown."""
+    runs = (("armadillo.obj", "creature_rest", "mesh", {"neighbourhood": "geodesic"}),
+            ("armadillo.obj", "creature_rest", "cotan", None),
+            ("dragon.obj", "fig5_bar", "cotan", None),
+            ("armadillo_233k.ply", "spiky_blob", "cotan", None))
     rows = []
-    for shared, demo in (("armadillo.obj", "creature_rest"), ("dragon.obj", "fig5_bar")):
+    for shared, demo, op, params in runs:
         mesh = ctx.mesh(shared, demo)
         t0 = time.perf_counter()
-        spec = compute_spectrum(mesh, k=ctx.k, cache=None)
+        spec = compute_spectrum(mesh, k=ctx.k, laplacian=op, params=params, cache=None)
         wall = time.perf_counter() - t0
         times = paper_times(spec.evals, 100, spec.zero_modes)
         t0 = time.perf_counter()
         hks(spec.evals, spec.evecs, times)
         t_hks = time.perf_counter() - t0
-        rows.append((mesh.name, f"{mesh.n_vertices / 1000:.1f}k", spec.timings.get("operator", 0.0),
+        label = "mesh-Laplace, geodesic (the paper's)" if params else op
+        rows.append((mesh.name, f"{mesh.n_vertices / 1000:.1f}k", label, spec.timings.get("operator", 0.0),
                      spec.timings.get("eigensolver", 0.0), t_hks, wall))
+        ctx.log(f"  table 1: {mesh.name} {label}: {wall:.1f} s")
     lines = ["# Table 1: timing for computing the HKS (300 eigenpairs, 100 times)", "",
-             "Ours: this machine (2 cores), cotan Laplacian, band-by-band shift-invert, no cache.", "",
-             "| model | vertices | MATRIX (s) | EIGEN (s) | HKS (s) | wall (s) |",
-             "|---|---|---|---|---|---|"]
-    lines += [f"| {n} | {v} | {a:.2f} | {b:.2f} | {c:.2f} | {w:.2f} |" for n, v, a, b, c, w in rows]
+             "Ours: this machine (2 cores), band-by-band shift-invert, no cache.", "",
+             "| model | vertices | operator | MATRIX (s) | EIGEN (s) | HKS (s) | wall (s) |",
+             "|---|---|---|---|---|---|---|"]
+    lines += [f"| {n} | {v} | {o} | {a:.2f} | {b:.2f} | {c:.2f} | {w:.2f} |" for n, v, o, a, b, c, w in rows]
     lines += ["", "The paper: 2.4 GHz CPU, 16 GB, 2009; MATRIX is the mesh-Laplace operator with "
               "geodesic neighbourhoods; EIGEN Matlab's eigs.", "",
               "| model | vertices | MATRIX (s) | EIGEN (s) | HKS (s) |", "|---|---|---|---|---|"]
     lines += [f"| {n} | {v} | {a} | {b} | {c} |" for n, v, a, b, c in PAPER_TABLE1]
     path = ctx.out / "table1.md"
     path.write_text("\n".join(lines) + "\n")
-    ctx.used["table1"] = "; ".join(f"{n}: {b:.1f} s eigen" for n, _, _, b, _, _ in rows)
+    ctx.used["table1"] = "; ".join(f"{n} ({o}): {b:.1f} s eigen" for n, _, o, _, b, _, _ in rows)
     ctx.log(f"wrote {path}")
     return path
 
