@@ -430,12 +430,13 @@ def table_1(ctx: FigureContext) -> Path:
             ("armadillo.obj", "creature_rest", "cotan", None),
             ("dragon.obj", "fig5_bar", "cotan", None),
             ("armadillo_233k.ply", "spiky_blob", "cotan", None))
-    rows = []
+    rows, methods = [], set()
     for shared, demo, op, params in runs:
         mesh = ctx.mesh(shared, demo)
         t0 = time.perf_counter()
         spec = compute_spectrum(mesh, k=ctx.k, laplacian=op, params=params, cache=None)
         wall = time.perf_counter() - t0
+        methods.add(spec.solver.get("method", "?"))
         times = paper_times(spec.evals, 100, spec.zero_modes)
         t0 = time.perf_counter()
         hks(spec.evals, spec.evecs, times)
@@ -445,7 +446,7 @@ def table_1(ctx: FigureContext) -> Path:
                      spec.timings.get("eigensolver", 0.0), t_hks, wall))
         ctx.log(f"  table 1: {mesh.name} {label}: {wall:.1f} s")
     lines = ["# Table 1: timing for computing the HKS (300 eigenpairs, 100 times)", "",
-             "Ours: this machine (2 cores), band-by-band shift-invert, no cache.", "",
+             f"Ours: this machine (2 cores), {', '.join(sorted(methods))}, no cache.", "",
              "| model | vertices | operator | MATRIX (s) | EIGEN (s) | HKS (s) | wall (s) |",
              "|---|---|---|---|---|---|---|"]
     lines += [f"| {n} | {v} | {o} | {a:.2f} | {b:.2f} | {c:.2f} | {w:.2f} |" for n, v, o, a, b, c, w in rows]

@@ -47,18 +47,22 @@ TOUR = (
     TourStep("Fig. 6 — distance at small scales",
              "The colour is d[t1,t2] from the red tip, with t1 and t2 both small: every protrusion "
              "tip looks alike (dark), because their small neighbourhoods are isometric.",
-             "similarity", t_range=(0.0, 0.3)),
+             "similarity", t_range=(0.0, 0.15)),
     TourStep("Fig. 6 — distance over all scales",
              "Now t2 is large: only the tip whose whole surroundings resemble the red one's stays "
              "dark. Drag the right handle of the range slider back and forth to see the change.",
              "similarity", t_range=(0.0, 1.0)),
     TourStep("Fig. 7 — matches at small scales",
              "Highlighted vertices are within the threshold of the red tip over the small scales: "
-             "all three protrusion tips match.", "matches", t_range=(0.0, 0.4)),
+             "all three protrusion tips match.", "matches", t_range=(0.0, 0.15)),
+    TourStep("Fig. 7 — matches at middle scales",
+             "Widen the window and the longer protrusion drops out: its tip differs once the heat "
+             "reaches the base of the shorter ones. The identical protrusion still matches.",
+             "matches", t_range=(0.0, 0.4)),
     TourStep("Fig. 7 — matches over all scales",
-             "Over all scales the longer protrusion drops out: its tip differs once the heat reaches "
-             "its base. The identical protrusion still matches where the bar around it looks the same.",
-             "matches", t_range=(0.0, 1.0)),
+             "Over all scales only the red tip itself is left: the identical protrusion stands "
+             "elsewhere on the bar, and at large t the heat feels that.", "matches",
+             t_range=(0.0, 1.0)),
     TourStep("Fig. 9 — feature points",
              "Spheres mark the vertices whose k_t(x,x) beats every vertex in their 2-ring at a large "
              "t: the tips and the bar's ends. The Features panel embeds them by their signatures "
