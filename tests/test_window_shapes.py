@@ -158,3 +158,24 @@ def test_guided_tour_steps_set_view_picks_and_range(qtbot, settings_dir):
     assert len(set(seen)) > 2  # the steps really move the time window
     QTest.mouseClick(w.tour_back, Qt.LeftButton)
     assert w.session.view == TOUR[-2].view
+
+
+def test_dropping_several_files_opens_them_side_by_side(qtbot, settings_dir):
+    from PyQt5.QtCore import QMimeData, QPointF, QUrl
+    from PyQt5.QtGui import QDropEvent
+
+    from hks_viewer.core.shapes import ASSETS
+
+    w = MainWindow(SpectrumCache(settings_dir / "cache"), SpectrumSettings(k=60, n_times=50))
+    qtbot.addWidget(w)
+    w.show()
+    paths = [str(ASSETS / "creature_rest.ply"), str(ASSETS / "creature_sit.ply")]
+    mime = QMimeData()
+    mime.setUrls([QUrl.fromLocalFile(p) for p in paths])
+    w.dropEvent(QDropEvent(QPointF(50, 50), Qt.CopyAction, mime, Qt.LeftButton, Qt.NoModifier))
+    assert len(w.others) == 1 and w.session.mesh is None  # this window keeps what it had
+    other = w.others[0]
+    qtbot.addWidget(other)
+    qtbot.waitUntil(lambda: other.shapes.ready and other.job is None, timeout=60000)
+    assert [m.mesh_path for m in other.shapes.members] == paths
+    assert len(other.scenes) == 2 and other.link_action.isChecked()

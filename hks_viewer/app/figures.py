@@ -227,9 +227,11 @@ def figure_2(ctx: FigureContext) -> Path:
 
 def figure_3(ctx: FigureContext) -> Path:
     """kₜ(x,x) at one small t on three shapes of equal area, one colour scale; curvature below."""
-    picks = [("hand.obj", "spiky_blob"), ("homer.off", "fig5_bar"), ("", "spiky_blob")]
+    from scipy.stats import spearmanr
+
+    sources = [("hand.obj", "spiky_blob"), ("homer.off", "fig5_bar"), ("", "spiky_blob")]
     meshes = []
-    for shared, demo in picks:
+    for shared, demo in sources:
         m = ctx.mesh(shared, demo) if shared else shapes.demo_mesh(demo)
         meshes.append(m)
     if meshes[0].name == meshes[2].name:  # no shared folder: three different demo shapes
@@ -246,8 +248,6 @@ def figure_3(ctx: FigureContext) -> Path:
         s.set_t(t)
         s.colour.mode, s.colour.fixed, s.colour.cmap = "fixed", (float(lo), float(hi)), "jet"
     for v, c in zip(values, curv, strict=True):
-        from scipy.stats import spearmanr
-
         corr.append(float(spearmanr(v, c).statistic))
     top = _render(sessions)
     bottom = []

@@ -424,10 +424,11 @@ class MainWindow(QMainWindow):
         v = self.menuBar().addMenu("&View")
         self._action(v, "Mesh &health report…", self.show_health)
         self._action(v, "&Reset camera", self.reset_cameras)
+        self.link_action = None
         if len(self.shapes) > 1:
-            link = self._action(v, "&Link cameras", self._on_link_cameras)
-            link.setCheckable(True)
-            link.setChecked(True)
+            self.link_action = self._action(v, "&Link cameras", self._on_link_cameras)
+            self.link_action.setCheckable(True)
+            self.link_action.setChecked(True)
         v.addAction(self.features_dock.toggleViewAction())
         h = self.menuBar().addMenu("&Help")
         self._action(h, "About this &view", lambda: QMessageBox.information(
@@ -567,8 +568,7 @@ class MainWindow(QMainWindow):
 
     # ================================================================== session → views
     def _cameras_linked(self) -> bool:
-        acts = [a for a in self.findChildren(QAction) if a.text() == "&Link cameras"]
-        return bool(acts) and acts[0].isChecked()
+        return self.link_action is not None and self.link_action.isChecked()
 
     def _on_spectrum_changed(self) -> None:
         s = self.session
@@ -870,8 +870,10 @@ class MainWindow(QMainWindow):
 
     def dropEvent(self, event) -> None:
         urls = [u.toLocalFile() for u in event.mimeData().urls() if u.isLocalFile()]
-        if urls:
+        if len(urls) == 1:
             self.open_mesh(urls[0])
+        elif urls:  # several files dropped at once: side by side
+            self.open_side_by_side(urls[:MAX_SHAPES])
 
     def show_health(self) -> None:
         if self.session.mesh is None:
