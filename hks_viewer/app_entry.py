@@ -115,18 +115,21 @@ def run_window(argv: list[str]) -> int:
 
     try:
         sources = _sources(args)
+        state = load_state(args.state) if args.state else None
     except HKSError as exc:
         print(f"hks-viewer: error: {exc}", file=sys.stderr)
         return 2
+    if state is not None:
+        sources = state.get("shapes") or [state.get("mesh")]
     if len(sources) > MAX_SHAPES:
         print(f"hks-viewer: error: at most {MAX_SHAPES} meshes side by side", file=sys.stderr)
         return 2
     app = QApplication.instance() or QApplication(sys.argv[:1])
     window = MainWindow(SpectrumCache(args.cache_dir), SpectrumSettings(laplacian=args.laplacian, k=args.k),
-                        n_views=1 if args.state else len(sources))
+                        n_views=len(sources))
     window.show()
-    if args.state:
-        window.restore_state(load_state(args.state))
+    if state is not None:
+        window.restore_state(state)
     else:
         if args.pick or args.t_range or args.t or args.mode != "hks" or args.scaled:
             def apply_once() -> None:

@@ -179,3 +179,27 @@ def test_dropping_several_files_opens_them_side_by_side(qtbot, settings_dir):
     qtbot.waitUntil(lambda: other.shapes.ready and other.job is None, timeout=60000)
     assert [m.mesh_path for m in other.shapes.members] == paths
     assert len(other.scenes) == 2 and other.link_action.isChecked()
+
+
+def test_side_by_side_session_round_trips_through_a_file(poses, qtbot, settings_dir):
+    from hks_viewer.model.session import load_state, save_state
+
+    w = poses
+    times = w.session.times
+    w.session.set_view("similarity")
+    w.session.set_t_range(times[2], times[30])
+    w.shapes.pick(2, 1234)
+    path = settings_dir / "three.json"
+    save_state(path, w.state())
+    state = load_state(path)
+    assert state["shapes"] == ["demo:creature_rest", "demo:creature_walk", "demo:creature_graze"]
+    fresh = MainWindow(SpectrumCache(settings_dir / "cache"), SpectrumSettings(k=60, n_times=50))
+    qtbot.addWidget(fresh)
+    fresh.restore_state(state)
+    assert len(fresh.others) == 1  # three shapes: restored in a window with three views
+    other = fresh.others[0]
+    qtbot.addWidget(other)
+    qtbot.waitUntil(lambda: other.shapes.ready and other.pending_state is None, timeout=60000)
+    assert other.shapes.source == 2 and other.shapes.members[2].picks[0] == 1234
+    assert other.session.view == "similarity"
+    assert all(abs(m.t_range[1] / times[30] - 1) < 1e-6 for m in other.shapes.members)

@@ -57,6 +57,15 @@ SLIDER_STEPS = 1000
 RENDER_INTERVAL_MS = 30
 
 
+def _source(name: str | None) -> str | Mesh:
+    """A session file's mesh entry: a path, ``demo:NAME``, or nothing (the default demo shape)."""
+    if not name:
+        return demo_mesh()
+    if name.startswith("demo:"):
+        return demo_mesh(name[5:])
+    return name
+
+
 class MainWindow(QMainWindow):
     """hks-viewer's window. ``cache=None`` uses the user cache; pass a SpectrumCache to override.
 
@@ -949,7 +958,7 @@ class MainWindow(QMainWindow):
             np.savez(path, values=rows, valid=valid, view=np.array(s.view))
 
     def state(self) -> dict:
-        return self.session.to_state(camera_state(self.plotter))
+        return self.shapes.to_state(camera_state(self.scenes[0].renderer))
 
     def save_session_dialog(self) -> None:
         from hks_viewer.model.session import save_state
@@ -979,12 +988,22 @@ class MainWindow(QMainWindow):
         self.k_spin.setValue(int(st.get("k", 100)))
         self.times_spin.setValue(int(st.get("n_times", 100)))
         self.bc_combo.setCurrentText(st.get("boundary", "neumann"))
+        try:
+            sources = [_source(name) for name in state.get("shapes") or [state.get("mesh")]]
+        except ValueError as exc:
+            QMessageBox.warning(self, "hks-viewer", f"could not restore the session: {exc}")
+            return
+        if len(sources) != len(self.shapes):  # another number of views: a window of its own
+            w = self.open_side_by_side(sources)
+            if w is not None:
+                w.pending_state = state  # applied once its spectra are in
+            return
         self.pending_state = state
-        self.open_mesh(state["mesh"] if state.get("mesh") else demo_mesh())
+        self.open_set(sources)
 
     def apply_state(self, state: dict) -> None:
         try:
-            self.session.apply_state(state)
+            self.shapes.apply_state(state)
         except Exception as exc:
             QMessageBox.warning(self, "hks-viewer", f"could not restore the session: {exc}")
             return

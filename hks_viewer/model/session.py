@@ -180,6 +180,12 @@ class Session:
     def ready(self) -> bool:
         return self.signatures is not None
 
+    def source_name(self) -> str | None:
+        """Where the mesh came from, for a session file: its path, or ``demo:NAME``."""
+        if self.mesh_path:
+            return self.mesh_path
+        return f"demo:{self.mesh.name}" if self.mesh is not None else None
+
     def file_id(self, vertex: int) -> int:
         return int(self.mesh.file_index[vertex])
 
@@ -297,7 +303,7 @@ class Session:
         """The session as JSON-ready data (file vertex ids)."""
         return {
             "format": "hks-viewer-session/1",
-            "mesh": self.mesh_path,
+            "mesh": self.source_name(),
             "settings": vars(self.settings).copy(),
             "picks": [self.file_id(p) for p in self.picks] if self.mesh is not None else [],
             "t_range": list(self.t_range),

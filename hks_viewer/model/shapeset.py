@@ -135,6 +135,29 @@ class ShapeSet:
         if what == "t_range" and len(self) > 1 and self.ready:
             self._update_references()  # the best match depends on the window
 
+    # ------------------------------------------------------------------------ session files
+    def to_state(self, camera: dict | None = None) -> dict:
+        """The first member's state (times, view, colours) plus every shape and the source's picks."""
+        state = self.members[0].to_state(camera)
+        if len(self) > 1:
+            src = self.members[self.source]
+            state["shapes"] = [m.source_name() for m in self.members]
+            state["source"] = self.source
+            state["picks"] = [src.file_id(p) for p in src.picks]
+        return state
+
+    def apply_state(self, state: dict) -> None:
+        """Restore a :meth:`to_state` (spectra already set on the same shapes)."""
+        source = int(state.get("source", 0))
+        first = dict(state)
+        if source:
+            first.pop("picks", None)
+        self.members[0].apply_state(first)
+        if source and state.get("picks") and 0 <= source < len(self):
+            m = self.members[source]
+            (v,) = m.mesh.to_clean_ids(state["picks"][:1])
+            self.pick(source, int(v))
+
     # ------------------------------------------------------------------------ plot and panel
     def curves(self) -> list[tuple[str, str, np.ndarray]]:
         """(label, colour, scaled HKS · area over all times) for the plot.
