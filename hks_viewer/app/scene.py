@@ -112,7 +112,11 @@ class SurfaceScene:
         if session.view == "matches":
             line += f"   {int(values.sum())} matched (threshold {session.threshold:g})"
         picks = ", ".join(f"#{session.file_id(p)}" for p in session.picks)
-        what = "best match" if session.reference is not None else "picked"
+        what = "picked"
+        if session.reference is not None:
+            what = "best match"
+            if session.reference_distance is not None:
+                picks += f" (d·area {session.reference_distance:.3g})"
         if self.caption_size < 11:  # a narrow view beside others: one fact per line
             return f"{session.mesh.name}\n" + line.replace("   ", "\n") + f"\n{what} {picks}"
         return f"{session.mesh.name}: {line}\n{what} {picks}"

@@ -128,6 +128,8 @@ class Session:
     #: A scaled-HKS row from another shape on the same times: the similarity and matches views
     #: then measure d[t1,t2] to it instead of to this shape's own pick (cross-shape, Fig. 8).
     reference: np.ndarray | None = None
+    #: d[t1,t2] · area of the best match to the reference (shown beside the matching threshold).
+    reference_distance: float | None = None
     #: (values (n,), label): a field computed elsewhere (a figure's curvature, |φ|, k^D) shown
     #: instead of the view's own; None for the view's field.
     custom_field: tuple[np.ndarray, str] | None = None
@@ -275,9 +277,12 @@ class Session:
         w = f.window(*self.t_range)
         return f.distance_to_signature(self.reference[w], w)
 
-    def best_match(self) -> int:
-        """The vertex whose signature over [t1,t2] is nearest the reference (or the pick)."""
-        return int(np.argmin(self.distance_field()))
+    def best_match(self) -> tuple[int, float]:
+        """The vertex whose signature over [t1,t2] is nearest the reference (or the pick), and its
+        d[t1,t2] · area (compare with the matching threshold)."""
+        d = self.distance_field()
+        v = int(np.argmin(d))
+        return v, float(d[v] * self.signatures.area)
 
     def scalar_label(self) -> str:
         if self.custom_field is not None:

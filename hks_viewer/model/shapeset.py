@@ -106,8 +106,10 @@ class ShapeSet:
         row = src.signatures.scaled[src.picks[0]]
         for i, m in enumerate(self.members):
             m.reference = None if i == self.source else row
+            m.reference_distance = None
             if i != self.source:
-                m.picks = [m.best_match()]
+                best, m.reference_distance = m.best_match()
+                m.picks = [best]
         self.picks_changed.emit()
 
     def matched_vertex(self, shape: int) -> int:
