@@ -241,7 +241,11 @@ def cmd_figure(args) -> int:
         raise UsageError(f"hks-viewer figure needs the GUI extras (pip install 'hks-viewer[gui]'): "
                          f"{exc}") from None
     t0 = time.perf_counter()
-    make_figures(args.which, args.out, args.meshes or DEFAULT_MESHES, cache=_cache_from(args), k=args.k)
+    try:
+        make_figures(args.which, args.out, args.meshes or DEFAULT_MESHES, cache=_cache_from(args),
+                     k=args.k)
+    except OSError as exc:
+        raise UsageError(f"hks-viewer figure: cannot write to {args.out}: {exc.strerror or exc}") from None
     print(f"done in {time.perf_counter() - t0:.0f} s")
     return 0
 

@@ -46,6 +46,11 @@ def test_figure_cli_rejects_unknown_figures_in_one_line(tmp_path):
     assert r.returncode == 2
     assert r.stderr.count("\n") == 1 and "unknown figure '12'" in r.stderr
     assert "Traceback" not in r.stderr
+    blocked = tmp_path / "file"
+    blocked.write_text("not a folder")
+    r = subprocess.run([sys.executable, "-m", "hks_viewer", "figure", "5", "--out", str(blocked / "x")],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "cannot write" in r.stderr
 
 
 def test_fig5_curves_of_identical_tips_agree_at_small_t_and_part_later():
