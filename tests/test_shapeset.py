@@ -80,3 +80,21 @@ def test_curves_and_feature_embedding(shapes):
     d = np.linalg.norm(emb.points[:, None] - emb.points[None], axis=2)
     d[emb.shape[:, None] == emb.shape[None, :]] = np.inf
     assert np.median(d.min(axis=1)) < 0.2 * np.ptp(emb.points[:, 0])
+
+
+def test_shapes_of_very_different_sizes_are_flagged(spectra):
+    from dataclasses import replace
+
+    big = replace(spectra[1], evals=spectra[1].evals / 1e4)  # the same shape 100x larger
+    s = ShapeSet.of(2, SpectrumSettings(k=80, n_times=50))
+    for m, spec in zip(s.members, (spectra[0], big), strict=True):
+        m.set_mesh(spec.mesh)
+    s.set_spectra([spectra[0], big])
+    assert s.warning and "do not overlap" in s.warning
+    np.testing.assert_array_equal(s.members[1].times, s.members[0].times)  # the first shape's
+    assert np.isfinite(s.members[1].signatures.scaled).all()
+    ok = ShapeSet.of(2, SpectrumSettings(k=80, n_times=50))
+    for m, spec in zip(ok.members, spectra[:2], strict=True):
+        m.set_mesh(spec.mesh)
+    ok.set_spectra(list(spectra[:2]))
+    assert ok.warning is None

@@ -559,6 +559,9 @@ class MainWindow(QMainWindow):
         hit = "cache hit" if hits == len(spectra) else f"computed in {secs:.1f} s"
         names = mesh.name if len(meshes) == 1 else f"{len(meshes)} shapes"
         self.status_label.setText(f"{names}: {mesh.n_vertices} vertices, k={spectrum.k}, {hit}")
+        if self.shapes.warning:
+            self.status_label.setText(f"{names}: {self.shapes.warning}")
+            QMessageBox.warning(self, "hks-viewer", self.shapes.warning)
         if self.pending_state is not None:
             state, self.pending_state = self.pending_state, None
             self.apply_state(state)

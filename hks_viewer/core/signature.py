@@ -48,6 +48,15 @@ def paper_times(evals: np.ndarray, n_times: int = 100, zero_modes: int | None = 
     return log_times(LN10x4 / nonzero[-1], LN10x4 / nonzero[0], n_times)
 
 
+def shared_range(spectra_evals: list[np.ndarray],
+                 zero_modes: list[int] | None = None) -> tuple[float, float] | None:
+    """The intersection of the shapes' paper ranges [tmin, tmax], or None if they do not overlap."""
+    ranges = [paper_times(ev, 2, None if zero_modes is None else zero_modes[i])
+              for i, ev in enumerate(spectra_evals)]
+    lo, hi = max(r[0] for r in ranges), min(r[-1] for r in ranges)
+    return (float(lo), float(hi)) if lo < hi else None
+
+
 def common_times(spectra_evals: list[np.ndarray], n_times: int = 100,
                  zero_modes: list[int] | None = None) -> np.ndarray:
     """Times shared by several shapes, so that their signatures are comparable (Fig. 8).
@@ -56,12 +65,11 @@ def common_times(spectra_evals: list[np.ndarray], n_times: int = 100,
     enough eigenpairs there), tmax the smallest of the tmaxs. Shapes of very different sizes have
     no overlap; then the first shape's range is used and distances across shapes mean little.
     """
-    ranges = [paper_times(ev, 2, None if zero_modes is None else zero_modes[i])
-              for i, ev in enumerate(spectra_evals)]
-    lo, hi = max(r[0] for r in ranges), min(r[-1] for r in ranges)
-    if not lo < hi:
-        lo, hi = ranges[0][0], ranges[0][-1]
-    return log_times(lo, hi, n_times)
+    shared = shared_range(spectra_evals, zero_modes)
+    if shared is None:
+        first = paper_times(spectra_evals[0], 2, None if zero_modes is None else zero_modes[0])
+        shared = (first[0], first[-1])
+    return log_times(shared[0], shared[1], n_times)
 
 
 def log_step(times: np.ndarray) -> float:

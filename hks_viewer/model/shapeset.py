@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hks_viewer.core import analysis
-from hks_viewer.core.signature import common_times
+from hks_viewer.core.signature import common_times, shared_range
 from hks_viewer.core.spectrum import Spectrum
 from hks_viewer.model.session import Event, Session, SpectrumSettings
 
@@ -44,6 +44,7 @@ class ShapeSet:
         self.members = members
         self.source = 0
         self._mirroring = False
+        self.warning: str | None = None  # what the user should know about the common times
         self.picks_changed = Event()
         for i, m in enumerate(members):
             m.picks_changed.connect(lambda i=i: self._on_member_picks(i))
@@ -71,8 +72,14 @@ class ShapeSet:
             raise ValueError("one spectrum per shape")
         n_times = self.members[0].settings.n_times
         times = None
+        self.warning = None
         if len(spectra) > 1:
-            times = common_times([s.evals for s in spectra], n_times, [s.zero_modes for s in spectra])
+            evals, zeros = [s.evals for s in spectra], [s.zero_modes for s in spectra]
+            times = common_times(evals, n_times, zeros)
+            if shared_range(evals, zeros) is None:
+                self.warning = ("the shapes' time ranges do not overlap (very different sizes?): "
+                                "the first shape's times are used and cross-shape distances mean "
+                                "little; scale the meshes alike")
         self._mirroring = True
         try:
             for m, s in zip(self.members, spectra, strict=True):
