@@ -102,6 +102,8 @@ class SurfaceScene:
 
     def caption(self, session: Session, values: np.ndarray) -> str:
         t1, t2 = session.t_range
+        if session.custom_field is not None:  # a field computed elsewhere (a figure's panel)
+            return f"{session.mesh.name}: {session.custom_field[1]}"
         line = VIEW_TITLES[session.view]
         if session.uses_t():
             line += f"   t = {session.t:.3g}"
