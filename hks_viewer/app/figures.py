@@ -31,7 +31,7 @@ PANEL = (700, 620)
 PAPER_TABLE1 = (("Dancer", "9.97k", 52, 117, 0.38), ("Armadillo", "15k", 137, 183, 0.56),
                 ("Octopus", "66.2k", 3236, 987, 2.38), ("Dragon", "100k", 3512, 2015, 3.65))
 #: Our shapes with y up (the scanned models); our own demo shapes have z up.
-Y_UP = ("armadillo", "dragon", "horse", "hand", "homer", "blub", "spot")
+Y_UP = ("armadillo", "dragon", "hand", "homer", "blub", "spot")
 
 
 @dataclass
@@ -202,12 +202,19 @@ def figure_2(ctx: FigureContext) -> Path:
                                         cache=ctx.cache)
     rel = loc["error"] / loc["norm"]
     j = int(np.argmax(rel > 0.05)) if (rel > 0.05).any() else len(times) - 1
-    values = np.zeros(mesh.n_vertices)
-    values[loc["inside"]] = loc["kernel"][:, j]
+    # D from light grey to red; outside D one band of dark grey (the paper shows ∂D in dark grey)
+    top = float(loc["kernel"][:, j].max())
+    eps = top / 63.0
+    values = np.full(mesh.n_vertices, -0.5 * eps)
+    values[loc["inside"]] = np.maximum(loc["kernel"][:, j], 0.0)
+    from matplotlib.colors import LinearSegmentedColormap, to_hex
+
+    reds = LinearSegmentedColormap.from_list("grey_red", ["#e6e6e6", "#ff2a1a", "#8b0000"])
     s.picks = [x]
     s.set_view("heat")
-    s.colour.cmap = "Reds"
-    s.custom_field = (values, "k^D_t(x, ·)")
+    s.colour.cmap = ["#808080"] + [to_hex(reds(i / 62)) for i in range(63)]
+    s.colour.mode, s.colour.fixed = "fixed", (-eps, top)
+    s.custom_field = (values, "k^D_t(x, ·) (dark grey: outside D)")
     image = _render([s])[0]
     fig = _figure(12, 5.2)
     a, b = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.1, 1]})
@@ -221,7 +228,7 @@ def figure_2(ctx: FigureContext) -> Path:
     b.legend(fontsize=8)
     b.set_title("(b) difference for various t", fontsize=9)
     return _save(ctx, fig, "fig2", f"Fig. 2 on {mesh.name}: the neighbourhood's heat kernel equals the "
-                 f"whole shape's (relative L2 difference {100 * rel[0]:.1f} % at tmin) until heat "
+                 f"whole shape's (relative L2 difference {rel[0]:.0e} at tmin) until heat "
                  f"reaches ∂D: 5 % at t = {times[j]:.3g}")
 
 
