@@ -157,16 +157,18 @@ def figure_1(ctx: FigureContext) -> Path:
     s = ctx.session(mesh)
     f, times = s.signatures, s.times
     feats = analysis.feature_points(mesh, f.at(analysis.feature_time(times)))
-    # four feature points alike at small t (the claws in the paper): the feature whose three
-    # nearest other features over the smaller half of the t's are nearest, and those three
-    half = f.window(times[0], _pct(times, 0.5))
-    sig = f.scaled[feats, half]
+    # the paper hand-picked four claws; we pick by rule: the feature point whose three nearest
+    # other features over the smaller half of the t's are nearest, and those three
+    small_w, large_w = f.window(times[0], _pct(times, 0.5)), f.window(_pct(times, 0.5), times[-1])
+    sig = f.scaled[feats, small_w]
     d = np.linalg.norm(sig[:, None] - sig[None], axis=2)
     np.fill_diagonal(d, np.inf)
-    group = np.sort(d, axis=1)[:, :3].sum(axis=1)
-    first = int(np.argmin(group))
-    points = [int(feats[first])] + [int(feats[j]) for j in np.argsort(d[first])[:3]]
+    centre = int(np.argmin(np.sort(d, axis=1)[:, :3].sum(axis=1)))
+    points = [int(feats[centre])] + [int(feats[j]) for j in np.argsort(d[centre])[:3]]
     first = points[0]
+    rows = np.array([f.scaled[p] for p in points])
+    rel_small = float(np.ptp(rows[:, small_w], axis=0).max() / rows[:, small_w].mean())
+    rel_large = float(np.ptp(rows[:, large_w], axis=0).max() / rows[:, large_w].mean())
     s.picks = points
     s.set_view("hks", scaled=True)
     s.set_t(_pct(times, 0.6))
@@ -186,8 +188,9 @@ def figure_1(ctx: FigureContext) -> Path:
             [s.pick_colour(i) for i in range(4)])
     _image(axes[1, 0], small, f"close to point 1 over the smaller half of t: {n_small} vertices")
     _image(axes[1, 1], full, f"close to point 1 over all t: {n_full} vertices")
-    return _save(ctx, fig, "fig1", f"Fig. 1 on {mesh.name}: the four signatures agree at small t and "
-                 f"separate at large t; matches shrink from {n_small} to {n_full} vertices")
+    return _save(ctx, fig, "fig1", f"Fig. 1 on {mesh.name}: the four curves differ by at most "
+                 f"{100 * rel_small:.0f} % over the smaller half of t and by up to {100 * rel_large:.0f} % "
+                 f"over the larger half; matches of point 1 shrink from {n_small} to {n_full} vertices")
 
 
 def figure_2(ctx: FigureContext) -> Path:
