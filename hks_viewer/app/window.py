@@ -301,6 +301,7 @@ class MainWindow(QMainWindow):
         self.mds_plot.setLabel("left", "MDS 2")
         self.mds_plot.showGrid(x=True, y=True, alpha=0.2)
         self.mds_plot.setMinimumWidth(260)
+        self.mds_plot.setAspectLocked(True)  # distances read alike along both axes
         self.mds_dots = pg.ScatterPlotItem(size=11, hoverable=True)
         self.mds_dots.sigClicked.connect(self._on_mds_clicked)
         self.mds_plot.addItem(self.mds_dots)
@@ -335,8 +336,10 @@ class MainWindow(QMainWindow):
         per = np.bincount(emb.shape, minlength=len(self.shapes))
         names = ", ".join(f"<span style='color:{SHAPE_COLOURS[i]}'>{m.mesh.name}</span> {per[i]}"
                           for i, m in enumerate(self.shapes.members))
+        spread = float(np.ptp(emb.points, axis=0).max()) if len(emb.points) else 0.0
         self.mds_title.setText(f"features at t = {emb.t:.3g}, embedded by d[{emb.t_range[0]:.3g}, "
-                               f"{emb.t_range[1]:.3g}]: {names}")
+                               f"{emb.t_range[1]:.3g}]: {names}; widest spread {spread:.3g} d·area "
+                               f"(match threshold {self.session.threshold:g})")
 
     def _on_mds_clicked(self, _item, points, *_args) -> None:
         if not points:
