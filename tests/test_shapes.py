@@ -62,3 +62,8 @@ def test_demo_mesh_reads_the_shipped_file_like_a_user_file():
     assert m.name == "creature_walk"
     same = load_mesh(shapes.ASSETS / "creature_walk.ply")
     np.testing.assert_array_equal(m.vertices, same.vertices)
+    # and the file holds what the generator makes (read back, vertex for vertex; PLY stores float32)
+    v, f = shapes.DEMO_SHAPES["creature_walk"]()
+    made = clean_mesh(v, f)
+    np.testing.assert_allclose(m.vertices, made.vertices, rtol=0, atol=1e-6)
+    np.testing.assert_array_equal(m.faces, made.faces)

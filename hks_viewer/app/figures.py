@@ -19,7 +19,7 @@ from hks_viewer.app.scene import render_views
 from hks_viewer.core import analysis, shapes
 from hks_viewer.core.cache import SpectrumCache
 from hks_viewer.core.mesh import Mesh, load_mesh
-from hks_viewer.core.signature import hks, paper_times
+from hks_viewer.core.signature import hks, log_position, paper_times
 from hks_viewer.core.spectrum import compute_spectrum
 from hks_viewer.model.session import Session, SpectrumSettings
 from hks_viewer.model.shapeset import SHAPE_COLOURS, ShapeSet
@@ -36,14 +36,13 @@ Y_UP = ("armadillo", "dragon", "hand", "homer", "blub", "spot")
 
 @dataclass
 class FigureContext:
-    """Where meshes come from, the cache, and what was used (for the captions and the README)."""
+    """Where meshes come from, the cache, and the spectra computed so far (one per mesh)."""
 
     out: Path
     meshes: Path | None = DEFAULT_MESHES
     cache: SpectrumCache | None = None
     k: int = 300
     log: Callable[[str], None] = print
-    used: dict[str, str] = field(default_factory=dict)
     _spectra: dict = field(default_factory=dict)
 
     def mesh(self, shared: str, demo: str) -> Mesh:
@@ -118,14 +117,8 @@ def _save(ctx: FigureContext, fig, name: str, caption: str) -> Path:
     fig.suptitle(caption, fontsize=9, wrap=True)
     path = ctx.out / f"{name}.png"
     fig.savefig(path)
-    ctx.used[name] = caption
     ctx.log(f"wrote {path}: {caption}")
     return path
-
-
-def _pct(times: np.ndarray, position: float) -> float:
-    lt = np.log(times)
-    return float(np.exp(lt[0] + position * (lt[-1] - lt[0])))
 
 
 def _curves(ax, times, rows, labels, colours) -> None:
@@ -159,7 +152,8 @@ def figure_1(ctx: FigureContext) -> Path:
     feats = analysis.feature_points(mesh, f.at(analysis.feature_time(times)))
     # the paper hand-picked four claws; we pick by rule: the feature point whose three nearest
     # other features over the smaller half of the t's are nearest, and those three
-    small_w, large_w = f.window(times[0], _pct(times, 0.5)), f.window(_pct(times, 0.5), times[-1])
+    middle = log_position(times, 0.5)
+    small_w, large_w = f.window(times[0], middle), f.window(middle, times[-1])
     sig = f.scaled[feats, small_w]
     d = np.linalg.norm(sig[:, None] - sig[None], axis=2)
     np.fill_diagonal(d, np.inf)
@@ -171,11 +165,11 @@ def figure_1(ctx: FigureContext) -> Path:
     rel_large = float(np.ptp(rows[:, large_w], axis=0).max() / rows[:, large_w].mean())
     s.picks = points
     s.set_view("hks", scaled=True)
-    s.set_t(_pct(times, 0.6))
+    s.set_t(log_position(times, 0.6))
     top = _render([s])[0]
     s.picks = [first]
-    s.set_view("matches", threshold=_relative_threshold(s, times[0], _pct(times, 0.5)))
-    s.set_t_range(times[0], _pct(times, 0.5))
+    s.set_view("matches", threshold=_relative_threshold(s, times[0], log_position(times, 0.5)))
+    s.set_t_range(times[0], log_position(times, 0.5))
     small = _render([s])[0]
     n_small = int(s.scalars().sum())
     s.set_t_range(times[0], times[-1])
@@ -239,13 +233,9 @@ def figure_3(ctx: FigureContext) -> Path:
     """kₜ(x,x) at one small t on three shapes of equal area, one colour scale; curvature below."""
     from scipy.stats import spearmanr
 
-    sources = [("hand.obj", "spiky_blob"), ("homer.off", "fig5_bar"), ("", "spiky_blob")]
-    meshes = []
-    for shared, demo in sources:
-        m = ctx.mesh(shared, demo) if shared else shapes.demo_mesh(demo)
-        meshes.append(m)
-    if meshes[0].name == meshes[2].name:  # no shared folder: three different demo shapes
-        meshes[0] = shapes.demo_mesh("creature_rest")
+    # hand and Homer where the shared folder has them; our spiky blob stands in for the trim-star
+    meshes = [ctx.mesh("hand.obj", "creature_rest"), ctx.mesh("homer.off", "fig5_bar"),
+              shapes.demo_mesh("spiky_blob")]
     unit = [replace(m, vertices=m.vertices / np.sqrt(m.area())) for m in meshes]  # area 1
     sessions = [ctx.session(m) for m in unit]
     t = max(s.times[0] for s in sessions) * 2.0  # small, yet faithful on every shape
@@ -304,7 +294,7 @@ def figure_5(ctx: FigureContext) -> Path:
     points = [int(p) for p in shapes.fig5_points(mesh.vertices)]
     s.picks = points
     s.set_view("hks", scaled=True)
-    s.set_t(_pct(times, 0.3))
+    s.set_t(log_position(times, 0.3))
     image = _render([s], zoom=1.6, size=(1100, 520))[0]
     rows = [f.scaled[p] * f.area for p in points]
     found = [(t, i + 1) for i in (1, 2, 3) if (t := _separation_time(times, rows[0], rows[i])) is not None]
@@ -329,13 +319,13 @@ def figure_6(ctx: FigureContext) -> Path:
     s.picks = [s.default_pick()]
     s.colour.cmap = "jet_r"  # red near, blue far, as in the paper
     s.set_view("similarity")
-    s.set_t_range(times[0], _pct(times, 0.3))
+    s.set_t_range(times[0], log_position(times, 0.3))
     left = _render([s])[0]
     s.set_t_range(times[0], times[-1])
     right = _render([s])[0]
     fig = _figure(12, 5.8)
     a, b = fig.subplots(1, 2)
-    _image(a, left, f"t1, t2 small: [{times[0]:.3g}, {_pct(times, 0.3):.3g}]")
+    _image(a, left, f"t1, t2 small: [{times[0]:.3g}, {log_position(times, 0.3):.3g}]")
     _image(b, right, f"t1 small, t2 large: [{times[0]:.3g}, {times[-1]:.3g}]")
     return _save(ctx, fig, "fig6", f"Fig. 6 on {mesh.name}: d[t1,t2] to the marked point, red (similar) "
                  "to blue; at small scales every tip is red, at all scales only the points whose whole "
@@ -350,8 +340,8 @@ def figure_7(ctx: FigureContext) -> Path:
     for s in sessions:
         times = s.times
         s.picks = [s.default_pick()]
-        s.set_view("matches", threshold=_relative_threshold(s, times[0], _pct(times, 0.35)))
-        s.set_t_range(times[0], _pct(times, 0.35))
+        s.set_view("matches", threshold=_relative_threshold(s, times[0], log_position(times, 0.35)))
+        s.set_t_range(times[0], log_position(times, 0.35))
         tops += _render([s])
         n_small = int(s.scalars().sum())
         s.set_t_range(times[0], times[-1])
@@ -381,9 +371,9 @@ def figure_8(ctx: FigureContext) -> Path:
     first = ss.members[0]
     times = first.times
     ss.pick(0, first.default_pick())
-    first.set_view("matches", threshold=_relative_threshold(first, times[0], _pct(times, 0.5)))
+    first.set_view("matches", threshold=_relative_threshold(first, times[0], log_position(times, 0.5)))
     rows = []
-    for window in ((times[0], _pct(times, 0.5)), (times[0], times[-1])):
+    for window in ((times[0], log_position(times, 0.5)), (times[0], times[-1])):
         first.set_t_range(*window)
         rows.append([render_views([m], size=(640, 640), camera=_camera(m.mesh, zoom=1.2))
                      for m in ss.members])
@@ -395,7 +385,6 @@ def figure_8(ctx: FigureContext) -> Path:
     for j, m in enumerate(ss.members):
         _image(axes[0, j], rows[0][j], f"{m.mesh.name}: half of the t's")
         _image(axes[1, j], rows[1][j], "all t's")
-    ctx.used["fig8_accuracy"] = ", ".join(f"{100 * a:.1f} %" for a in acc)
     return _save(ctx, fig, "fig8", f"Fig. 8 on {len(meshes)} poses ({meshes[0].name} …): matches of the "
                  f"point picked on the first; best match within 0.25·√area of the true partner for "
                  f"{', '.join(f'{100 * a:.0f} %' for a in acc)} of 300 random picks")
@@ -410,8 +399,8 @@ def figure_9(ctx: FigureContext) -> Path:
         m.set_t(analysis.feature_time(m.times))
     images = [render_views([m], size=(520, 520), camera=_camera(m.mesh)) for m in ss.members]
     times = ss.members[0].times
-    embeddings = [ss.feature_embedding(t_range=(times[0], _pct(times, 0.5))),
-                  ss.feature_embedding(t_range=(_pct(times, 0.5), times[-1]))]
+    embeddings = [ss.feature_embedding(t_range=(times[0], log_position(times, 0.5))),
+                  ss.feature_embedding(t_range=(log_position(times, 0.5), times[-1]))]
     fig = _figure(14, 8.5)
     grid = fig.add_gridspec(2, 3)
     for j, (m, img) in enumerate(zip(ss.members, images, strict=True)):
@@ -466,7 +455,6 @@ def table_1(ctx: FigureContext) -> Path:
     lines += [f"| {n} | {v} | {a} | {b} | {c} |" for n, v, a, b, c in PAPER_TABLE1]
     path = ctx.out / "table1.md"
     path.write_text("\n".join(lines) + "\n")
-    ctx.used["table1"] = "; ".join(f"{n} ({o}): {b:.1f} s eigen" for n, _, o, _, b, _, _ in rows)
     ctx.log(f"wrote {path}")
     return path
 

@@ -604,7 +604,7 @@ class MainWindow(QMainWindow):
         self._update_picks_label()
         self._update_help()
         self._recolour_now()
-        self._update_embedding()
+        self._mds_timer.start()  # after the first frame, not before it
 
     def _on_picks_changed(self) -> None:
         self._redraw_curves()
@@ -672,14 +672,9 @@ class MainWindow(QMainWindow):
             self.curves.append(self.plot.plot(x, y, pen=pg.mkPen(colour, width=2), name=label))
 
     def _update_picks_label(self) -> None:
-        if len(self.shapes) == 1:
-            s = self.session
-            parts = [f"<span style='color:{s.pick_colour(i)}'>■</span> #{s.file_id(p)}"
-                     for i, p in enumerate(s.picks)]
-        else:
-            parts = [f"<span style='color:{colour}'>■</span> {label}"
-                     for label, colour, _ in self.shapes.curves()]
-        self.picks_label.setText("  ".join(parts) if len(self.shapes) == 1 else "<br>".join(parts))
+        parts = [f"<span style='color:{colour}'>■</span> {label}"
+                 for label, colour, _ in self.shapes.curves()]
+        self.picks_label.setText(("  " if len(self.shapes) == 1 else "<br>").join(parts))
 
     def _sync_time_controls(self) -> None:
         """Slider, spin boxes, plot region and t line from the session (no feedback loops)."""

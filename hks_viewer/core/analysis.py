@@ -11,7 +11,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from hks_viewer.core.mesh import Mesh
-from hks_viewer.core.signature import SignatureField
+from hks_viewer.core.signature import SignatureField, log_position
 
 #: Default matching threshold on d[t1,t2](x, y) · A_M: distances in units of the mean scaled HKS
 #: (1 / area), so the same value works on any shape size and sample count. Like the paper's
@@ -115,8 +115,7 @@ def feature_points(mesh: Mesh, values: np.ndarray) -> np.ndarray:
 
 def feature_time(times: np.ndarray, position: float = FEATURE_LOG_POSITION) -> float:
     """The default large t of feature detection: ``position`` of the way along log t."""
-    lt = np.log(times)
-    return float(np.exp(lt[0] + position * (lt[-1] - lt[0])))
+    return log_position(times, position)
 
 
 def classical_mds(distances: np.ndarray, dim: int = 2) -> np.ndarray:

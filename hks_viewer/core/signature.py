@@ -72,6 +72,12 @@ def common_times(spectra_evals: list[np.ndarray], n_times: int = 100,
     return log_times(shared[0], shared[1], n_times)
 
 
+def log_position(times: np.ndarray, position: float) -> float:
+    """The time ``position`` of the way along log t from the first time (0) to the last (1)."""
+    lt = np.log(np.asarray(times, float)[[0, -1]])
+    return float(np.exp(lt[0] + position * (lt[1] - lt[0])))
+
+
 def log_step(times: np.ndarray) -> float:
     """Δ log t of a uniform log-t grid (checked)."""
     lt = np.log(np.asarray(times, float))

@@ -15,7 +15,7 @@ import numpy as np
 
 from hks_viewer.core import analysis
 from hks_viewer.core.mesh import Mesh
-from hks_viewer.core.signature import SignatureField, paper_times
+from hks_viewer.core.signature import SignatureField, log_position, paper_times
 from hks_viewer.core.spectrum import Spectrum
 
 VIEWS = ("hks", "similarity", "matches", "heat", "eigen", "features")
@@ -160,9 +160,8 @@ class Session:
             times = paper_times(spectrum.evals, self.settings.n_times, spectrum.zero_modes)
         self.signatures = SignatureField(spectrum.evals, spectrum.evecs, times, area=spectrum.area())
         self.features = None
-        lt = np.log(times)
-        self.t_range = (float(times[0]), float(np.exp(lt[0] + 0.5 * (lt[-1] - lt[0]))))
-        self.t = float(np.exp(lt[0] + 0.25 * (lt[-1] - lt[0])))
+        self.t_range = (float(times[0]), log_position(times, 0.5))
+        self.t = log_position(times, 0.25)
         self.picks = [p for p in self.picks if p < spectrum.n_vertices]
         if not self.picks:
             self.picks = [self.default_pick()]
@@ -270,12 +269,23 @@ class Session:
         return f.at(self.t)  # features: shown over the HKS at that t
 
     def distance_field(self) -> np.ndarray:
-        """d[t1,t2] from the pick (or from the other shape's reference signature) to every vertex."""
-        f = self.signatures
-        if self.reference is None:
-            return f.distance_from(self.picks[0], *self.t_range)
-        w = f.window(*self.t_range)
-        return f.distance_to_signature(self.reference[w], w)
+        """d[t1,t2] from the pick (or from the other shape's reference signature) to every vertex.
+
+        The last result is kept: side by side, the best match and the colours of one frame need
+        the same field (the cache holds its inputs, so identity checks cannot be fooled).
+        """
+        f, ref = self.signatures, self.reference
+        pick = self.picks[0] if ref is None else None
+        memo = getattr(self, "_distance_memo", None)
+        if memo is not None and memo[0] is f and memo[1] is ref and memo[2:4] == (pick, self.t_range):
+            return memo[4]
+        if ref is None:
+            d = f.distance_from(self.picks[0], *self.t_range)
+        else:
+            w = f.window(*self.t_range)
+            d = f.distance_to_signature(ref[w], w)
+        self._distance_memo = (f, ref, pick, self.t_range, d)
+        return d
 
     def best_match(self) -> tuple[int, float]:
         """The vertex whose signature over [t1,t2] is nearest the reference (or the pick), and its

@@ -45,6 +45,7 @@ class ShapeSet:
         self.source = 0
         self._mirroring = False
         self.warning: str | None = None  # what the user should know about the common times
+        self._features: dict[int, tuple] = {}  # member -> (signatures, t, feature vertices)
         self.picks_changed = Event()
         for i, m in enumerate(members):
             m.picks_changed.connect(lambda i=i: self._on_member_picks(i))
@@ -94,9 +95,7 @@ class ShapeSet:
     # ------------------------------------------------------------------------ picks
     def pick(self, shape: int, vertex: int, add: bool = False) -> None:
         """Pick ``vertex`` on member ``shape``; pins (``add``) only on the shape that is the source."""
-        if add and shape != self.source:
-            add = False
-        self.members[shape].pick(vertex, add=add)
+        self.members[shape].pick(vertex, add=add and shape == self.source)
 
     def _on_member_picks(self, i: int) -> None:
         if self._mirroring:
@@ -187,6 +186,16 @@ class ShapeSet:
                         m.signatures.scaled[v] * m.signatures.area))
         return out
 
+    def _feature_points(self, i: int, t: float) -> np.ndarray:
+        """Member i's feature points at t, kept until t or its spectrum changes (the panel asks
+        again at every move of the range slider, which does not change them)."""
+        m = self.members[i]
+        hit = self._features.get(i)
+        if hit is None or hit[0] is not m.signatures or hit[1] != t:
+            hit = (m.signatures, t, analysis.feature_points(m.mesh, m.signatures.at(t)))
+            self._features[i] = hit
+        return hit[2]
+
     def feature_embedding(self, t: float | None = None,
                           t_range: tuple[float, float] | None = None) -> Embedding:
         """Feature points of every shape (2-ring maxima of kₜ at a large t, §5.1) and their classical
@@ -197,7 +206,7 @@ class ShapeSet:
         t1, t2 = first.t_range if t_range is None else t_range
         rows, shape, vertex = [], [], []
         for i, m in enumerate(self.members):
-            ids = analysis.feature_points(m.mesh, m.signatures.at(t))
+            ids = self._feature_points(i, t)
             w = m.signatures.window(t1, t2)
             rows.append(m.signatures.scaled[ids, w] * m.signatures.area)
             shape += [i] * len(ids)

@@ -9,10 +9,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from hks_viewer.core.analysis import DEFAULT_MATCH_THRESHOLD
 from hks_viewer.core.shapes import fig5_points
+from hks_viewer.core.signature import log_position
 from hks_viewer.model.session import Session
 
 TOUR_SHAPE = "fig5_bar"
@@ -70,11 +69,6 @@ TOUR = (
 )
 
 
-def _at(times: np.ndarray, position: float) -> float:
-    lt = np.log(times)
-    return float(np.exp(lt[0] + position * (lt[-1] - lt[0])))
-
-
 def apply_step(session: Session, step: TourStep) -> None:
     """Set picks, t, [t1, t2] and view of a session showing the tour shape to ``step``."""
     if not session.ready:
@@ -83,6 +77,6 @@ def apply_step(session: Session, step: TourStep) -> None:
     session.picks = [int(points[i]) for i in step.picks]
     session.picks_changed.emit()
     times = session.times
-    session.set_t_range(_at(times, step.t_range[0]), _at(times, step.t_range[1]))
-    session.set_t(_at(times, step.t))
+    session.set_t_range(log_position(times, step.t_range[0]), log_position(times, step.t_range[1]))
+    session.set_t(log_position(times, step.t))
     session.set_view(step.view, scaled=step.scaled, threshold=step.threshold)
