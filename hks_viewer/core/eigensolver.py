@@ -15,7 +15,7 @@ eigenpairs we run several calls of ~50 eigenpairs each, at shifts σ spread thro
 - Every result is checked: relative residuals ‖Wφ − λAφ‖ / ‖λAφ‖ and ‖ΦᵀAΦ − I‖. Nothing falls back
   silently to another solver; a failure raises :class:`SolverError` saying what failed.
 
-The mesh is scaled to unit area inside the solver (so σ = −1e-8 is small against λ₁ for any input
+The mesh is scaled to unit area inside the solver (so that shifts mean the same for any input
 scale) and eigenpairs are scaled back. Small problems (n ≤ ``DENSE_LIMIT``) use dense LAPACK.
 """
 
@@ -38,6 +38,7 @@ from scipy.sparse.linalg import ArpackNoConvergence, LinearOperator, eigsh, splu
 from threadpoolctl import threadpool_limits
 
 from hks_viewer.core.errors import Cancelled, SolverError
+from hks_viewer.core.lanczos import LanczosNoConvergence, shift_invert_lanczos
 
 DENSE_LIMIT = 1500
 BAND_SIZE = 50
@@ -48,6 +49,8 @@ ZERO_MODE_RATIO = 1e-9
 #: Below this many vertices the bands run in this process (worker start-up would not pay off).
 PARALLEL_MIN_VERTICES = 8_000
 PARALLEL_SPAWN_MIN_VERTICES = 40_000
+#: Lanczos steps allowed per wanted pair before ARPACK takes over the band (~2.1 are needed).
+LANCZOS_STEPS_PER_PAIR = 3
 
 ProgressFn = Callable[[str, float], None]
 CancelFn = Callable[[], bool]
@@ -182,6 +185,7 @@ class Band:
     negative_pivots: int | None
     lower: float  # every eigenvalue in (lower, upper) is in this band
     upper: float
+    notes: list[str] = field(default_factory=list)
 
 
 def _solve_band(W, A, sigma: float, nev: int, tol: float, scale: float, cancel: CancelFn | None,
@@ -203,19 +207,15 @@ def _solve_band(W, A, sigma: float, nev: int, tol: float, scale: float, cancel: 
             raise Cancelled("computation cancelled")
         return project(factor.solve(x))
 
-    op = LinearOperator((n, n), matvec=apply, dtype=np.float64)
     v0 = project(np.random.default_rng(seed).standard_normal(n))
-    ncv = min(n - 1, max(int(1.5 * nev) + 1, 40))
+    notes = []
     try:
-        vals, vecs = _eigsh_band(W, A, nev, factor.sigma, op, ncv, tol, v0)
-    except ArpackNoConvergence:
-        try:  # the same solver with a larger Krylov space; still checked below
-            vals, vecs = _eigsh_band(W, A, nev, factor.sigma, op, min(n - 1, 2 * nev + 1), tol, v0)
-        except ArpackNoConvergence as exc:
-            raise SolverError(
-                f"ARPACK did not converge at sigma={factor.sigma:.6g} "
-                f"({len(exc.eigenvalues)} of {nev} eigenpairs)"
-            ) from None
+        vals, vecs, _ = shift_invert_lanczos(lambda b: project(factor.solve(b)), A, factor.sigma, nev,
+                                             tol, v0, LANCZOS_STEPS_PER_PAIR * nev + 100, cancel)
+    except LanczosNoConvergence as exc:  # ARPACK, with restarts, from the same start; checked below
+        notes.append(f"band at sigma={factor.sigma:.4g}: {exc}; ARPACK finished it")
+        vals, vecs = _arpack_band(W, A, nev, factor.sigma, LinearOperator((n, n), matvec=apply,
+                                                                         dtype=np.float64), tol, v0)
     if (np.diff(vals) < 0).any():  # ARPACK usually returns them ascending: no copy then
         order = np.argsort(vals)
         vals, vecs = vals[order], vecs[:, order]
@@ -229,12 +229,21 @@ def _solve_band(W, A, sigma: float, nev: int, tol: float, scale: float, cancel: 
         negative_pivots=factor.negative_pivots,
         lower=-np.inf if below_all else factor.sigma - d + margin,
         upper=factor.sigma + d - margin,
+        notes=notes,
     )
 
 
-def _eigsh_band(W, A, nev, sigma, op, ncv, tol, v0):
-    return eigsh(W, k=nev, M=sp.diags(A).tocsr(), sigma=sigma, which="LM", OPinv=op, ncv=ncv,
-                 tol=tol, v0=v0)
+def _arpack_band(W, A, nev, sigma, op, tol, v0):
+    """ARPACK's implicitly restarted Lanczos: slower here, kept for a band our Lanczos cannot finish."""
+    n = W.shape[0]
+    M = sp.diags(A).tocsr()
+    for ncv in (min(n - 1, max(int(1.5 * nev) + 1, 40)), min(n - 1, 2 * nev + 1)):
+        try:
+            return eigsh(W, k=nev, M=M, sigma=sigma, which="LM", OPinv=op, ncv=ncv, tol=tol, v0=v0)
+        except ArpackNoConvergence as exc:
+            found = len(exc.eigenvalues)
+    raise SolverError(f"no convergence at sigma={sigma:.6g} ({found} of {nev} eigenpairs, "
+                      "Lanczos and ARPACK)")
 
 
 # -------------------------------------------------------------------------- worker processes
@@ -326,6 +335,16 @@ def _band_layout(k: int, preferred: int, workers: int) -> tuple[int, int, int]:
     return n_bands, int(np.ceil(k / n_bands)) + overlap, overlap
 
 
+def bottom_shift(size: int) -> float:
+    """Band 0's shift, below the whole spectrum (W − σA positive definite).
+
+    Not at 0⁻: the zero mode's θ = 1/(0 − σ) would dwarf the band's other θ and swamp their
+    accuracy in the tridiagonal eigensolve (a band at σ = −1e-8 never converged). At 5 % of the
+    band's expected top (Weyl: μ ≈ 4π·size on unit area) the θ span only ~20×.
+    """
+    return -0.05 * 4.0 * np.pi * size
+
+
 def _plan_shifts(W, An, k: int, n_bands: int, size: int, overlap: int,
                  scale: float, order=None) -> list[tuple[float, int]]:
     """(shift, eigenpairs) of every band, planned before any band runs.
@@ -336,7 +355,7 @@ def _plan_shifts(W, An, k: int, n_bands: int, size: int, overlap: int,
     """
     from scipy.sparse.csgraph import connected_components
 
-    plan = [(-1e-8, size)]
+    plan = [(bottom_shift(size), size)]
     if n_bands == 1:
         return plan
     z = connected_components(W, directed=False)[0]
@@ -358,7 +377,7 @@ def _run_bands_in_processes(W, An, k, tol, scale, order, size, overlap, n_worker
     pool = ProcessPoolExecutor(n_workers, mp_context=ctx, initializer=_worker_init,
                                initargs=(W, An, tol, scale, order, event))
     try:
-        pending = {pool.submit(_worker_band, -1e-8, size)}
+        pending = {pool.submit(_worker_band, bottom_shift(size), size)}
         todo = plan_shifts()[1:]
         n_planned = len(todo) + 1
         while todo or pending:
@@ -437,6 +456,7 @@ def _bands_checked(W, An, k, tol, scale, order, size, overlap, n_bands, n_worker
             if len(bands) > 2 * n_bands + 12:
                 raise SolverError("band-by-band solver could not cover the spectrum (gaps remain)")
     report.shifts = [float(b.sigma) for b in sorted(bands, key=lambda b: b.sigma)]
+    report.warnings.extend(note for b in bands for note in b.notes)
     return _finish(W, An, bands, k, tol, scale, cancel, report, order)
 
 
