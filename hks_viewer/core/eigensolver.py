@@ -44,6 +44,11 @@ DENSE_LIMIT = 1500
 BAND_SIZE = 50
 #: A relative residual above this is a failed solve.
 RESIDUAL_LIMIT = 1e-6
+#: The eigenvectors are made A-orthonormal again when ΦᵀAΦ is further than this from I: within
+#: a band (in its worker, cheap) at 1e-12, over all k at 1e-9 (pairs from different bands are
+#: A-orthogonal to ~2e-10 at 100k vertices; a pass over all costs a second there).
+BAND_ORTHONORMAL_TO = 1e-12
+ORTHONORMAL_TO = 1e-9
 #: Eigenvalues below this fraction of λ_k count as zero modes (one per piece, Neumann).
 ZERO_MODE_RATIO = 1e-9
 #: Below this many vertices the bands run in this process (worker start-up would not pay off).
@@ -115,34 +120,41 @@ def _cholmod():
 class ShiftedFactor:
     """A factorisation of W − σA that solves and counts the eigenvalues below σ (the inertia).
 
-    CHOLMOD's simplicial LDLᵀ (METIS order) where scikit-sparse is installed: it accepts indefinite
-    shifts, D's negative entries are the inertia, and its solves were 2.1× faster than SuperLU's
-    at 100k vertices (half the factor: L only). Otherwise SciPy's SuperLU with a symmetric ordering
-    and no off-diagonal pivoting: rows and columns are permuted alike and the signs of U's diagonal
-    are those of D in LDLᵀ. ``order`` from :func:`fill_reducing_order` (SuperLU only; computed once,
-    reused for every shift).
+    CHOLMOD's simplicial LDLᵀ where scikit-sparse is installed: it accepts indefinite shifts, D's
+    negative entries are the inertia, and its solves were 2.1× faster than SuperLU's at 100k
+    vertices (half the factor: L only). Otherwise SciPy's SuperLU with a symmetric ordering and no
+    off-diagonal pivoting: rows and columns are permuted alike and the signs of U's diagonal are
+    those of D in LDLᵀ. ``order`` from :func:`fill_reducing_order` is computed once and reused for
+    every shift: given METIS's order, CHOLMOD skips its own analysis (0.96 → 0.57 s a factor at
+    100k vertices, the same fill).
     """
 
     def __init__(self, W: sp.csr_matrix, A: np.ndarray, sigma: float,
                  order: tuple[np.ndarray, str] | None = None):
         self.sigma = sigma
         cholesky = _cholmod()
+        perm, how = order if order is not None else fill_reducing_order(W)
+        given = how.startswith("METIS")
         M = W - sigma * sp.diags(A)
         if cholesky is not None:
             self.backend = "CHOLMOD"
+            self.perm = perm if given else None
             try:
-                self._chol = cholesky(sp.csc_matrix(M), mode="simplicial", ordering_method="metis")
+                if given:
+                    self._chol = cholesky(sp.csc_matrix(M.tocsr()[perm][:, perm]), mode="simplicial",
+                                          ordering_method="natural")
+                else:
+                    self._chol = cholesky(sp.csc_matrix(M), mode="simplicial", ordering_method="metis")
                 d = self._chol.D()
             except Exception as exc:  # CholmodError on a (numerically) singular shift
                 raise RuntimeError(f"singular factor ({exc})") from None
             self.negative_pivots = int((d < 0).sum())
         else:
             self.backend = "SuperLU"
-            perm, how = order if order is not None else fill_reducing_order(W)
             self.perm = perm
             self.lu = splu(
                 M.tocsr()[perm][:, perm].tocsc(),
-                permc_spec="NATURAL" if how.startswith("METIS") else "MMD_AT_PLUS_A",
+                permc_spec="NATURAL" if given else "MMD_AT_PLUS_A",
                 diag_pivot_thresh=0.0,
                 options={"SymmetricMode": True},
             )
@@ -153,10 +165,10 @@ class ShiftedFactor:
             raise RuntimeError("singular factor")
 
     def solve(self, b: np.ndarray) -> np.ndarray:
-        if self.backend == "CHOLMOD":
+        if self.perm is None:
             return self._chol(b)
         x = np.empty_like(b)
-        x[self.perm] = self.lu.solve(b[self.perm])
+        x[self.perm] = self._chol(b[self.perm]) if self.backend == "CHOLMOD" else self.lu.solve(b[self.perm])
         return x
 
 
@@ -186,6 +198,9 @@ class Band:
     lower: float  # every eigenvalue in (lower, upper) is in this band
     upper: float
     notes: list[str] = field(default_factory=list)
+    #: per pair: ‖Wφ − λAφ‖, ‖Aφ‖ and ‖φ‖, computed where the band ran (the check's numerators and
+    #: both of its denominators: whether a pair is a zero mode is decided on the whole spectrum)
+    residual_parts: np.ndarray | None = None
 
 
 def _solve_band(W, A, sigma: float, nev: int, tol: float, scale: float, cancel: CancelFn | None,
@@ -219,6 +234,9 @@ def _solve_band(W, A, sigma: float, nev: int, tol: float, scale: float, cancel: 
     if (np.diff(vals) < 0).any():  # ARPACK usually returns them ascending: no copy then
         order = np.argsort(vals)
         vals, vecs = vals[order], vecs[:, order]
+    vecs = np.asfortranarray(vecs)
+    _orthonormalise(vecs, A, BAND_ORTHONORMAL_TO)
+    parts = _residual_parts(W, A, vals, vecs)
     d = np.abs(vals - factor.sigma).max()
     margin = 1e-7 * max(d, abs(factor.sigma), 1e-12)  # a cluster at the far edge may be cut
     below_all = factor.sigma < 0
@@ -230,7 +248,39 @@ def _solve_band(W, A, sigma: float, nev: int, tol: float, scale: float, cancel: 
         lower=-np.inf if below_all else factor.sigma - d + margin,
         upper=factor.sigma + d - margin,
         notes=notes,
+        residual_parts=parts,
     )
+
+
+def _orthonormalise(V: np.ndarray, A: np.ndarray, tolerance: float, block: int = 16384) -> float:
+    """Make Vᵀ A V = I in place (one Cholesky factor of the Gram matrix, n·m² flops) when it is
+    off by more than ``tolerance``; returns max |Vᵀ A V − I| before. By row blocks: no (n, m)
+    temporary."""
+    m = V.shape[1]
+    G = np.zeros((m, m))
+    for r in range(0, len(V), block):
+        rows = V[r:r + block]
+        G += rows.T @ (A[r:r + block, None] * rows)
+    err = float(np.abs(G - np.eye(m)).max())
+    if tolerance < err <= 1e-3:
+        L = np.linalg.cholesky(G)
+        for r in range(0, len(V), block):
+            V[r:r + block] = sla.solve_triangular(L, V[r:r + block].T, lower=True).T
+    return err
+
+
+def _residual_parts(W, A, evals, V, chunk: int = 32) -> np.ndarray:
+    """(m, 3): ‖Wφ − λAφ‖, ‖Aφ‖, ‖φ‖ of each column, in column chunks (no (n, m) temporaries)."""
+    parts = np.empty((V.shape[1], 3))
+    for c in range(0, V.shape[1], chunk):
+        X = np.ascontiguousarray(V[:, c:c + chunk])
+        AX = A[:, None] * X
+        R = W @ X
+        R -= AX * evals[c:c + chunk]
+        parts[c:c + chunk, 0] = np.sqrt(np.einsum("ij,ij->j", R, R))
+        parts[c:c + chunk, 1] = np.sqrt(np.einsum("ij,ij->j", AX, AX))
+        parts[c:c + chunk, 2] = np.sqrt(np.einsum("ij,ij->j", X, X))
+    return parts
 
 
 def _arpack_band(W, A, nev, sigma, op, tol, v0):
@@ -300,13 +350,15 @@ def solve_eigenpairs(
         if n <= DENSE_LIMIT or k > n - 3:
             report.method = "dense (LAPACK)"
             mu, phi = _dense(W, An, k)
+            parts = None
         else:
             backend = "CHOLMOD" if _cholmod() is not None else "SuperLU"
             report.method = f"band-by-band shift-invert ({backend})"
-            mu, phi = _bands(W, An, k, tol, band_size, workers, progress, cancel, report)
+            mu, phi, parts = _bands(W, An, k, tol, band_size, workers, progress, cancel, report)
+        _check(W, An, mu, phi, report, parts)  # on unit area: relative residuals do not change
         evals = mu / total_area
-        evecs = phi / np.sqrt(total_area)
-        _check(W, A, evals, evecs, report)
+        phi /= np.sqrt(total_area)
+        evecs = phi
     report.seconds = time.perf_counter() - t0
     progress("eigensolver", 1.0)
     return evals, evecs, report
@@ -412,7 +464,7 @@ def _bands(W, An, k, tol, band_size, workers, progress, cancel, report):
     parallel = parallel and n_bands > 1
     report.workers = n_workers if parallel else 1
     bands: list[Band] = []
-    order = (None, "CHOLMOD METIS") if _cholmod() is not None else fill_reducing_order(W)
+    order = fill_reducing_order(W)
     report.ordering = order[1]
 
     def report_progress():
@@ -517,8 +569,9 @@ def _cuts(ordered) -> list[tuple[float, float]]:
     return list(itertools.pairwise(bounds))
 
 
-def _merge(bands) -> tuple[np.ndarray, np.ndarray]:
-    """All certified eigenpairs, each band contributing the ones it owns, ascending."""
+def _merge(bands, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Every band's certified eigenvalues (all of them, ascending: the inertia check counts them)
+    and the k lowest pairs: (all eigenvalues, eigenvalues (m,), vectors (n, m), residual parts)."""
     ordered = sorted(bands, key=lambda b: b.sigma)
     picks = []
     for b, (lo, up) in zip(ordered, _cuts(ordered), strict=True):
@@ -526,15 +579,20 @@ def _merge(bands) -> tuple[np.ndarray, np.ndarray]:
         picks.append(np.flatnonzero(sel))
     mu = np.concatenate([b.evals[p] for b, p in zip(ordered, picks, strict=True)])
     order = np.argsort(mu, kind="stable")
-    phi = np.empty((ordered[0].evecs.shape[0], len(mu)))
-    column = np.empty(len(mu), np.int64)
-    column[order] = np.arange(len(mu))  # where each picked pair goes in ascending order
+    m = min(k, len(mu))
+    column = np.full(len(mu), -1, np.int64)
+    column[order[:m]] = np.arange(m)  # where each kept pair goes in ascending order
+    phi = np.empty((ordered[0].evecs.shape[0], m), order="F")  # column copies are contiguous
+    parts = np.empty((m, 3))
     at = 0
     for b, p in zip(ordered, picks, strict=True):
-        phi[:, column[at:at + len(p)]] = b.evecs[:, p]
+        cols = column[at:at + len(p)]
+        kept = cols >= 0
+        phi[:, cols[kept]] = b.evecs[:, p[kept]]
+        parts[cols[kept]] = b.residual_parts[p[kept]]
         at += len(p)
         b.evecs = None  # free as we go (the bands hold most of the memory)
-    return mu[order], phi
+    return mu[order], mu[order[:m]], phi, parts
 
 
 def _inertia_mismatch(bands, mu: np.ndarray, k: int):
@@ -557,8 +615,9 @@ def _inertia_mismatch(bands, mu: np.ndarray, k: int):
 
 
 def _finish(W, An, bands, k, tol, scale, cancel, report, order=None):
-    """Merge the bands, then prove completeness by inertia, recovering skipped repeated copies."""
-    mu, phi = _merge(bands)
+    """Merge the bands, then prove completeness by inertia, recovering skipped repeated copies.
+    Returns the k lowest (eigenvalues, vectors, residual parts)."""
+    mu, vals, phi, parts = _merge(bands, k)
     for _ in range(8):
         bad = _inertia_mismatch(bands, mu, k)
         if bad is None:
@@ -571,7 +630,7 @@ def _finish(W, An, bands, k, tol, scale, cancel, report, order=None):
             )
         # deflate what is known around sigma; the missing copies are then the nearest ones
         width = sigma - lo
-        near = (mu > lo - width) & (mu < sigma + width)
+        near = (vals > lo - width) & (vals < sigma + width)
         extra = _solve_band(W, An, sigma, missing + 6, tol, scale, cancel, seed=len(bands),
                             deflate=phi[:, near], order=order)
         new = (extra.evals > lo) & (extra.evals < sigma)
@@ -580,50 +639,42 @@ def _finish(W, An, bands, k, tol, scale, cancel, report, order=None):
         report.warnings.append(
             f"recovered {int(new.sum())} repeated eigenvalue(s) below sigma={sigma:.4g} by deflation"
         )
-        mu = np.concatenate([mu, extra.evals[new]])
-        phi = np.concatenate([phi, extra.evecs[:, new]], axis=1)
-        ascending = np.argsort(mu, kind="stable")
-        mu, phi = mu[ascending], phi[:, ascending]
+        mu = np.sort(np.concatenate([mu, extra.evals[new]]))
+        vals = np.concatenate([vals, extra.evals[new]])
+        phi = np.hstack([phi, extra.evecs[:, new]])
+        parts = np.concatenate([parts, extra.residual_parts[new]])
+        ascending = np.argsort(vals, kind="stable")[:k]
+        vals, phi, parts = vals[ascending], phi[:, ascending], parts[ascending]
     bad = _inertia_mismatch(bands, mu, k)
     if bad is not None:
         raise SolverError(
             f"completeness check failed at sigma={bad[1]:.6g}: {bad[2]} eigenvalue(s) missing "
             "(inertia count)"
         )
-    if len(mu) < k:
-        raise SolverError(f"only {len(mu)} of {k} eigenpairs were found")
+    if len(vals) < k:
+        raise SolverError(f"only {len(vals)} of {k} eigenpairs were found")
     report.bands = len(bands)
-    return mu[:k], phi[:, :k]
+    return vals, np.asfortranarray(phi), parts
 
 
-def _check(W, A, evals, evecs, report: SolveReport) -> None:
-    """Residual and A-orthonormality checks; makes Φᵀ A Φ = I exact; raises on a failed solve."""
+def _check(W, A, evals, evecs, report: SolveReport, parts: np.ndarray | None = None) -> None:
+    """Residual and A-orthonormality checks; makes Φᵀ A Φ = I to ``ORTHONORMAL_TO`` in place; raises
+    on a failed solve. ``parts`` (:func:`_residual_parts`, from the bands) saves recomputing the
+    residuals when the vectors did not have to change here."""
     if not (np.isfinite(evals).all() and np.isfinite(evecs).all()):
         raise SolverError("the eigensolver returned NaN or infinite values")
     with threadpool_limits(os.cpu_count() or 1):  # the band workers are done: use every core
-        G = np.zeros((evecs.shape[1], evecs.shape[1]))
-        for r in range(0, len(evecs), 16384):  # Φᵀ A Φ by row blocks: no (n, k) temporary
-            block = evecs[r:r + 16384]
-            G += block.T @ (A[r:r + 16384, None] * block)
-        err = float(np.abs(G - np.eye(len(evals))).max())
-        report.orthonormality_error = err
-        if err > 1e-3:
-            raise SolverError(f"eigenvectors are far from A-orthonormal (max |PhiT A Phi - I| = {err:.1e})")
-        if err > 1e-10:  # one Cholesky A-orthonormalisation makes it exact (n k^2 flops)
-            L = np.linalg.cholesky(G)
-            for r in range(0, len(evecs), 16384):  # Φ L⁻ᵀ by row blocks: no (n, k) temporary
-                evecs[r:r + 16384] = sla.solve_triangular(L, evecs[r:r + 16384].T, lower=True).T
+        err = _orthonormalise(evecs, A, ORTHONORMAL_TO)
+    report.orthonormality_error = err
+    if err > 1e-3:
+        raise SolverError(f"eigenvectors are far from A-orthonormal (max |PhiT A Phi - I| = {err:.1e})")
+    if parts is None or err > ORTHONORMAL_TO:
+        parts = _residual_parts(W, A, evals, evecs)
     lam_k = max(abs(evals[-1]), 1e-300)
     zero = np.abs(evals) < ZERO_MODE_RATIO * lam_k
     w_norm = abs(W).sum(axis=1).max()
-    rel = np.empty(len(evals))
-    for c in range(0, len(evals), 32):  # in column chunks: no (n, k) temporaries
-        V = evecs[:, c:c + 32]
-        AV = A[:, None] * V
-        r = np.linalg.norm(W @ V - AV * evals[c:c + 32], axis=0)
-        denom = np.where(zero[c:c + 32], w_norm * np.linalg.norm(V, axis=0),
-                         np.abs(evals[c:c + 32]) * np.linalg.norm(AV, axis=0))
-        rel[c:c + 32] = r / np.maximum(denom, 1e-300)
+    denom = np.where(zero, w_norm * parts[:, 2], np.abs(evals) * parts[:, 1])
+    rel = parts[:, 0] / np.maximum(denom, 1e-300)
     report.max_residual = float(rel.max())
     report.zero_modes = int(zero.sum())
     if report.max_residual > RESIDUAL_LIMIT:
