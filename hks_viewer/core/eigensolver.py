@@ -38,7 +38,7 @@ from scipy.sparse.linalg import ArpackNoConvergence, LinearOperator, eigsh, splu
 from threadpoolctl import threadpool_limits
 
 from hks_viewer.core.errors import Cancelled, SolverError
-from hks_viewer.core.lanczos import LanczosNoConvergence, shift_invert_lanczos
+from hks_viewer.core.lanczos import LanczosNoConvergence, ShiftOnEigenvalue, shift_invert_lanczos
 
 DENSE_LIMIT = 1500
 BAND_SIZE = 50
@@ -222,11 +222,21 @@ def _solve_band(W, A, sigma: float, nev: int, tol: float, scale: float, cancel: 
             raise Cancelled("computation cancelled")
         return project(factor.solve(x))
 
+    def shifted_solve(b):  # reads `factor` when called: the retry below may replace it
+        return project(factor.solve(b))
+
     v0 = project(np.random.default_rng(seed).standard_normal(n))
     notes = []
     try:
-        vals, vecs, _ = shift_invert_lanczos(lambda b: project(factor.solve(b)), A, factor.sigma, nev,
-                                             tol, v0, LANCZOS_STEPS_PER_PAIR * nev + 100, cancel)
+        for attempt in range(3):
+            try:
+                vals, vecs, _ = shift_invert_lanczos(shifted_solve, A, factor.sigma, nev, tol, v0,
+                                                     LANCZOS_STEPS_PER_PAIR * nev + 100, cancel)
+                break
+            except ShiftOnEigenvalue as exc:  # move the shift off the eigenvalue and start again
+                if attempt == 2:
+                    raise SolverError(f"cannot place a shift near sigma={sigma:.6g}: {exc}") from None
+                factor = _factor_near(W, A, exc.better, scale, order)
     except LanczosNoConvergence as exc:  # ARPACK, with restarts, from the same start; checked below
         notes.append(f"band at sigma={factor.sigma:.4g}: {exc}; ARPACK finished it")
         vals, vecs = _arpack_band(W, A, nev, factor.sigma, LinearOperator((n, n), matvec=apply,

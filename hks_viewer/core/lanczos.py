@@ -32,6 +32,20 @@ EPS = float(np.finfo(np.float64).eps)
 #: √ε, Simon's semi-orthogonality, saved a quarter of the reorthogonalisations but left 4e-7).
 REORTHOGONALISE_AT = EPS ** 0.75
 CHECK_EVERY = 8
+#: A Ritz value this many times larger than the next means σ sits (nearly) on an eigenvalue: the
+#: tridiagonal eigensolve is accurate to ε·max|θ| only, so the other pairs would be garbage (the
+#: residual estimates with them; measured: a band at σ = λ "converged" in 40 steps, all wrong).
+SHIFT_TOO_CLOSE = 1e3
+
+
+class ShiftOnEigenvalue(RuntimeError):
+    """σ is too close to one eigenvalue; ``better`` is a shift half-way to its nearest neighbour,
+    on the far side."""
+
+    def __init__(self, sigma: float, nearest: float, second: float):
+        self.better = nearest - 0.5 * (second - nearest)
+        super().__init__(f"shift {sigma:.8g} is within {abs(nearest - sigma):.2g} of the eigenvalue "
+                         f"{nearest:.8g}; use {self.better:.8g}")
 
 
 class LanczosNoConvergence(RuntimeError):
@@ -91,7 +105,8 @@ def shift_invert_lanczos(
                      - beta[j - 1] * omega_prev[i]) / b
                 new[:j] = t + np.copysign(2.0 * EPS * norm_estimate / b, t)
             new[j] = 2.0 * EPS * norm_estimate / b
-        if b <= 1e3 * EPS * norm_estimate:  # an invariant subspace: go on from a fresh direction
+        breakdown = b <= 1e3 * EPS * (abs(a) + (beta[j - 1] if j > 0 else 0.0))
+        if breakdown:  # an invariant subspace: go on from a fresh direction
             w = rng.standard_normal(n)
             again = True
         if again or np.abs(new[: j + 1]).max() > REORTHOGONALISE_AT:
@@ -103,7 +118,7 @@ def shift_invert_lanczos(
                 if after > 0.7 * before:
                     break
                 before = after
-            if b <= 1e3 * EPS * norm_estimate:
+            if breakdown:
                 b_next, beta[j] = after, 0.0  # T splits: the new block is independent
             else:
                 b_next = beta[j] = after
@@ -115,15 +130,15 @@ def shift_invert_lanczos(
         new[j + 1] = 1.0
         omega_prev, omega = omega, new
         steps = j + 1
-        if steps >= nev and (steps % CHECK_EVERY == 0 or steps == max_steps):
-            converged, _ = _converged(alpha, beta, steps, nev, tol)
+        if steps % CHECK_EVERY == 0 or steps == max_steps:
+            converged, (theta, coef) = _converged(alpha, beta, steps, nev, tol)
+            if len(theta) > 1 and abs(theta[0]) > SHIFT_TOO_CLOSE * abs(theta[1]):
+                raise ShiftOnEigenvalue(sigma, sigma + 1.0 / theta[0], sigma + 1.0 / theta[1])
             if converged == nev:
                 break
     else:
-        converged, _ = _converged(alpha, beta, steps, nev, tol)
         if converged < nev:
             raise LanczosNoConvergence(converged, nev, steps)
-    _, (theta, coef) = _converged(alpha, beta, steps, nev, tol)
     # Ritz vectors Q s, purified: (1/θ) S (Q s) = Q s + (β s_last / θ) q_{steps}
     weights = np.vstack([coef, beta[steps - 1] * coef[-1] / theta])
     vecs = (weights.T @ Q[: steps + 1]).T
@@ -136,7 +151,7 @@ def shift_invert_lanczos(
 def _converged(alpha, beta, steps, nev, tol):
     """How many of the nev largest-|θ| Ritz pairs meet the tolerance, and those pairs."""
     theta, S = eigh_tridiagonal(alpha[:steps], beta[: steps - 1])
-    wanted = np.argsort(-np.abs(theta))[:nev]
+    wanted = np.argsort(-np.abs(theta))[:nev]  # largest |θ| first
     residual = np.abs(beta[steps - 1] * S[-1, wanted])
     ok = int((residual <= tol * np.abs(theta[wanted])).sum())
     return ok, (theta[wanted], S[:, wanted])
