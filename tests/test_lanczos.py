@@ -110,3 +110,39 @@ def test_band_zero_sits_below_the_spectrum_but_not_at_zero():
         sigma = eigensolver.bottom_shift(size)
         top = 4 * np.pi * size  # Weyl on unit area
         assert sigma < 0 and (top - sigma) / -sigma < 25
+
+
+def test_the_bottom_band_places_its_shift_inside_the_spectrum_and_holds_the_bottom(bumpy):
+    W, A, evals, _ = bumpy
+    band = eigensolver._solve_band(W.tocsr(), A, None, 40, 1e-10, 1.0, None,
+                                   order=eigensolver.fill_reducing_order(W))
+    assert band.sigma > 0 and band.lower == -np.inf
+    assert band.negative_pivots == int((evals < band.sigma).sum()) <= 20
+    np.testing.assert_allclose(band.evals, evals[:40], rtol=1e-9, atol=1e-9)
+
+
+def test_the_other_bands_are_planned_from_band_one_count():
+    """Band 1 (placed by Weyl) found 111 eigenvalues below σ₁ = 1400: the rest share [143.5, 305)."""
+    plan = eigensolver._plan_rest(300, 4, 85, 10, 1, 1400.0, 111)
+    assert len(plan) == 2
+    slope = 110 / 1400.0
+    (s2, n2), (s3, n3) = plan
+    assert n2 == n3 == 91
+    np.testing.assert_allclose([1 + s2 * slope, 1 + s3 * slope], [143.5 + 45.5, 143.5 + 81 + 45.5])
+    # band 1 much higher than planned: a band of its own fills the gap above band 0
+    gap = eigensolver._plan_rest(300, 4, 85, 10, 1, 1400.0, 160)
+    assert len(gap) == 3 and 1 + gap[0][0] * (159 / 1400.0) == pytest.approx(0.5 * (85 + 117.5))
+
+
+def test_several_large_pieces_give_every_zero_mode_through_the_bands():
+    """Repeated zero modes (one per piece) are what single-vector Lanczos skips; inertia catches
+    them and deflation recovers them (n above the dense limit, so the bands run)."""
+    parts = [icosphere(3), icosphere(3, radius=0.5), icosphere(3, radius=0.7)]
+    v = np.concatenate([p[0] + [6 * i, 0, 0] for i, p in enumerate(parts)])
+    offsets = np.cumsum([0] + [len(p[0]) for p in parts])
+    f = np.concatenate([p[1] + o for p, o in zip(parts, offsets, strict=False)])
+    op = build_operator(clean_mesh(v, f))
+    vals, _vecs, report = eigensolver.solve_eigenpairs(op.stiffness, op.mass, 60, workers=1)
+    assert report.zero_modes == 3 and report.method.startswith("band")
+    dense = sla.eigh(op.stiffness.toarray(), np.diag(op.mass), eigvals_only=True, subset_by_index=[0, 59])
+    np.testing.assert_allclose(vals, dense, rtol=1e-8, atol=1e-8)

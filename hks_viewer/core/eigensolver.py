@@ -1,19 +1,23 @@
 """The k smallest eigenpairs of W φ = λ A φ (A diagonal), A-orthonormal and ascending.
 
-Band-by-band shift-invert ("spectrum slicing", as in Vallet & Lévy's Manifold Harmonics): ARPACK's
-cost grows with the square of the number of vectors it keeps, so instead of one call for 300
-eigenpairs we run several calls of ~50 eigenpairs each, at shifts σ spread through the spectrum.
+Band-by-band shift-invert ("spectrum slicing", as in Vallet & Lévy's Manifold Harmonics): a Krylov
+solver's cost grows with the square of the number of vectors it keeps, so instead of one call for
+300 eigenpairs we run several of ~50–80 eigenpairs each, at shifts σ spread through the spectrum.
+Each band is our own shift-invert Lanczos with partial reorthogonalisation
+(:mod:`hks_viewer.core.lanczos`; ARPACK finishes a band it cannot).
 
-- Band 0 sits at a small negative shift (W − σA positive definite). Its eigenvalues estimate the
-  counting function N(λ) (Weyl: linear in λ on a surface), which places the other shifts up front,
-  so the bands can run in parallel processes.
-- ARPACK returns the eigenvalues nearest σ, so a band certifies that it holds *every* eigenvalue in
+- Band 0 places its own shift inside the spectrum, ~40 % of its pairs below it (checked by its
+  inertia count); band 1 is placed by Weyl's law (N(μ) ≈ pieces + μ/4π on unit area). Both start
+  at once; band 1's inertia count, sent as soon as it has factorised, calibrates N(λ) and places
+  the other bands while bands 0 and 1 run, so every band runs in parallel processes.
+- A band holds the eigenvalues nearest σ, so it certifies that it holds *every* eigenvalue in
   (σ − d, σ + d), d its farthest one. Neighbouring bands overlap; we cut them at the widest gap inside
   the overlap (clusters of repeated eigenvalues stay whole) and refill any gap with another band.
 - Completeness is checked with Sylvester's law of inertia: the number of negative pivots of the
   LDLᵀ factorisation of W − σA equals the number of eigenvalues below σ.
-- Every result is checked: relative residuals ‖Wφ − λAφ‖ / ‖λAφ‖ and ‖ΦᵀAΦ − I‖. Nothing falls back
-  silently to another solver; a failure raises :class:`SolverError` saying what failed.
+- Every result is checked: relative residuals ‖Wφ − λAφ‖ / ‖λAφ‖ (measured in each band's worker)
+  and ‖ΦᵀAΦ − I‖ over all k. Nothing falls back silently to another solver; a failure raises
+  :class:`SolverError` saying what failed.
 
 The mesh is scaled to unit area inside the solver (so that shifts mean the same for any input
 scale) and eigenpairs are scaled back. Small problems (n ≤ ``DENSE_LIMIT``) use dense LAPACK.
@@ -24,6 +28,7 @@ from __future__ import annotations
 import itertools
 import multiprocessing as mp
 import os
+import queue
 import threading
 import time
 from collections.abc import Callable
@@ -54,6 +59,8 @@ ZERO_MODE_RATIO = 1e-9
 #: Below this many vertices the bands run in this process (worker start-up would not pay off).
 PARALLEL_MIN_VERTICES = 8_000
 PARALLEL_SPAWN_MIN_VERTICES = 40_000
+#: The bottom band's share of pairs below its shift (see :func:`_bottom_factor`).
+BOTTOM_BELOW = 0.4
 #: Lanczos steps allowed per wanted pair before ARPACK takes over the band (~2.1 are needed).
 LANCZOS_STEPS_PER_PAIR = 3
 
@@ -203,14 +210,19 @@ class Band:
     residual_parts: np.ndarray | None = None
 
 
-def _solve_band(W, A, sigma: float, nev: int, tol: float, scale: float, cancel: CancelFn | None,
-                seed: int = 0, deflate: np.ndarray | None = None, order=None) -> Band:
-    """Eigenpairs nearest σ. ``deflate`` (n, p), A-orthonormal eigenvectors already known, are
-    projected out of the shift-inverted operator so that missing copies of a repeated eigenvalue
-    (which single-vector Lanczos can skip) become visible."""
+def _solve_band(W, A, sigma: float | None, nev: int, tol: float, scale: float, cancel: CancelFn | None,
+                seed: int = 0, deflate: np.ndarray | None = None, order=None,
+                announce: Callable[[float, int | None], None] | None = None) -> Band:
+    """Eigenpairs nearest σ (σ None: the bottom band, which places its own shift). ``deflate``
+    (n, p), A-orthonormal eigenvectors already known, are projected out of the shift-inverted
+    operator so that missing copies of a repeated eigenvalue (which single-vector Lanczos can skip)
+    become visible."""
     n = W.shape[0]
     nev = min(nev, n - 2)
-    factor = _factor_near(W, A, sigma, scale, order)
+    bottom = sigma is None
+    factor = _bottom_factor(W, A, nev, scale, order) if bottom else _factor_near(W, A, sigma, scale, order)
+    if announce is not None:  # the inertia count plans the other bands long before this one ends
+        announce(factor.sigma, factor.negative_pivots)
     calls = [0]
 
     def project(y):
@@ -249,7 +261,10 @@ def _solve_band(W, A, sigma: float, nev: int, tol: float, scale: float, cancel: 
     parts = _residual_parts(W, A, vals, vecs)
     d = np.abs(vals - factor.sigma).max()
     margin = 1e-7 * max(d, abs(factor.sigma), 1e-12)  # a cluster at the far edge may be cut
-    below_all = factor.sigma < 0
+    # a bottom band holds every eigenvalue below σ when its reach passes 0 (λ ≥ 0), or when it found
+    # as many below σ as the factor counts (Sylvester)
+    below_all = factor.sigma < 0 or (bottom and (
+        factor.sigma - d <= 0 or factor.negative_pivots == int((vals < factor.sigma).sum())))
     return Band(
         sigma=factor.sigma,
         evals=vals,
@@ -311,15 +326,16 @@ def _arpack_band(W, A, nev, sigma, op, tol, v0):
 _WORKER: dict[str, object] = {}
 
 
-def _worker_init(W, A, tol, scale, order, cancel_event):
-    _WORKER.update(W=W, A=A, tol=tol, scale=scale, order=order, cancel=cancel_event)
+def _worker_init(W, A, tol, scale, order, cancel_event, counts):
+    _WORKER.update(W=W, A=A, tol=tol, scale=scale, order=order, cancel=cancel_event, counts=counts)
     threadpool_limits(1)
 
 
-def _worker_band(sigma: float, nev: int) -> Band:
+def _worker_band(sigma: float | None, nev: int, announce: bool = False) -> Band:
     ev = _WORKER["cancel"]
+    tell = (lambda s, c: _WORKER["counts"].put((s, c))) if announce else None
     return _solve_band(_WORKER["W"], _WORKER["A"], sigma, nev, _WORKER["tol"], _WORKER["scale"],
-                       ev.is_set, order=_WORKER["order"])
+                       ev.is_set, order=_WORKER["order"], announce=tell)
 
 
 # --------------------------------------------------------------------------------- the solver
@@ -398,7 +414,8 @@ def _band_layout(k: int, preferred: int, workers: int) -> tuple[int, int, int]:
 
 
 def bottom_shift(size: int) -> float:
-    """Band 0's shift, below the whole spectrum (W − σA positive definite).
+    """A shift below the whole spectrum (W − σA positive definite), for a bottom band whose shift
+    inside the spectrum cannot be checked by inertia.
 
     Not at 0⁻: the zero mode's θ = 1/(0 − σ) would dwarf the band's other θ and swamp their
     accuracy in the tridiagonal eigensolve (a band at σ = −1e-8 never converged). At 5 % of the
@@ -407,48 +424,108 @@ def bottom_shift(size: int) -> float:
     return -0.05 * 4.0 * np.pi * size
 
 
-def _plan_shifts(W, An, k: int, n_bands: int, size: int, overlap: int,
-                 scale: float, order=None) -> list[tuple[float, int]]:
-    """(shift, eigenpairs) of every band, planned before any band runs.
+def _bottom_factor(W, A, nev: int, scale: float, order) -> ShiftedFactor:
+    """The bottom band's factor: σ inside the spectrum with ~40 % of the band's pairs below it.
 
-    Band j covers about eigenvalue indices [j (size − overlap), j (size − overlap) + size). The
-    counting function is modelled as N(μ) ≈ z + c·μ (Weyl's law on a surface, z the number of
-    pieces); c comes from Sylvester's count at one probe shift (a factorisation, no eigensolve).
+    Below the whole spectrum (σ < 0) every wanted θ = 1/(λ − σ) lies on one side and Lanczos
+    needed 200 steps for 80 pairs at 100k vertices; with σ inside, the pairs below σ are a finite
+    set at the other end and 144–160 steps sufficed (45–35 % below). The band must still reach
+    below 0; where it does not, :func:`_next_shifts` refills the bottom. σ comes from Weyl's law on unit area,
+    N(μ) ≈ pieces + μ/4π; the factor's inertia says how many eigenvalues are really below it, and
+    σ is scaled down when that is over half the band (a mesh with a long boundary has more).
     """
     from scipy.sparse.csgraph import connected_components
 
-    plan = [(bottom_shift(size), size)]
-    if n_bands == 1:
-        return plan
-    z = connected_components(W, directed=False)[0]
-    probe = 4.0 * np.pi * (k + overlap)  # Weyl for unit area: N(μ) ≈ μ / 4π
-    count = _factor_near(W, An, probe, scale, order).negative_pivots
-    slope = (count - z) / probe if count is not None and count > z + 10 else 1.0 / (4.0 * np.pi)
-    for j in range(1, n_bands):
-        centre = j * (size - overlap) + size / 2
-        plan.append((max(centre - z, 1.0) / slope, size))
+    pieces = connected_components(W, directed=False)[0]
+    sigma = 4.0 * np.pi * (pieces + BOTTOM_BELOW * nev)
+    for _ in range(3):
+        factor = _factor_near(W, A, sigma, scale, order)
+        below = factor.negative_pivots
+        if below is None:
+            break
+        if below <= 0.5 * nev:
+            return factor
+        sigma *= BOTTOM_BELOW * nev / below
+    return _factor_near(W, A, bottom_shift(nev), scale, order)
+
+
+def _second_shift(pieces: int, size: int, overlap: int) -> float:
+    """Band 1's shift from Weyl's law alone (unit area: N(μ) ≈ pieces + μ/4π), aimed half an overlap
+    low: measured on eight meshes here, N(4π·120) was 117–128, so a gap to band 0 is rare (and
+    refilled at once)."""
+    centre = (size - overlap) + size / 2 - overlap / 4
+    return 4.0 * np.pi * max(centre - pieces, 1.0)
+
+
+def _plan_rest(k: int, n_bands: int, size: int, overlap: int, pieces: int, sigma1: float,
+               count1: int | None) -> list[tuple[float, int]]:
+    """(shift, eigenpairs) of the bands after band 0 (indices [0, size)) and band 1 (at σ₁, with
+    count₁ eigenvalues below it, so indices ≈ count₁ ± size/2).
+
+    The counting function is modelled as N(μ) ≈ pieces + c·μ (Weyl's law on a surface), c from
+    Sylvester's count at σ₁ — band 1's own factorisation, so no extra one. A gap between bands 0
+    and 1 gets a band of its own; the indices above band 1 up to k are shared out evenly among
+    the remaining bands, each overlapping the next.
+    """
+    if count1 is not None and count1 > pieces + 10:
+        slope = (count1 - pieces) / sigma1
+    else:
+        slope, count1 = 1.0 / (4.0 * np.pi), int(pieces + sigma1 / (4.0 * np.pi))
+
+    def shift(index: float) -> float:
+        return max(index - pieces, 1.0) / slope
+
+    plan = []
+    bottom1 = count1 - size / 2
+    if bottom1 > size - overlap / 2:
+        plan.append((shift(0.5 * (size + bottom1)), size))
+    start = count1 + size / 2 - overlap  # the first index above band 1 still to cover
+    rest = n_bands - 2
+    if rest > 0 and start + overlap < k:
+        per = int(np.ceil((k + overlap / 2 - start) / rest)) + overlap
+        for j in range(rest):
+            plan.append((shift(start + j * (per - overlap) + per / 2), per))
     return plan
 
 
 def _run_bands_in_processes(W, An, k, tol, scale, order, size, overlap, n_workers, can_fork,
-                            plan_shifts, bands, report_progress, cancel) -> None:
-    """Solve the planned bands (and any refills) in a pool of worker processes. Band 0 (whose
-    shift needs no planning) starts first, so the probe that plans the others runs beside it."""
+                            first_shifts, rest_shifts, bands, report_progress, cancel) -> None:
+    """Solve the bands (and any refills) in a pool of worker processes. Bands 0 and 1 need no
+    planning and start at once; band 1's worker sends its inertia count as soon as it has
+    factorised, and the other bands are planned from it while bands 0 and 1 run."""
     ctx = mp.get_context("fork" if can_fork else "spawn")
-    event = ctx.Event()
+    event, counts = ctx.Event(), ctx.Queue()
     pool = ProcessPoolExecutor(n_workers, mp_context=ctx, initializer=_worker_init,
-                               initargs=(W, An, tol, scale, order, event))
+                               initargs=(W, An, tol, scale, order, event, counts))
+
+    def stop_if_cancelled():
+        if cancel is not None and cancel():
+            event.set()
+            raise Cancelled("computation cancelled")
+
     try:
-        pending = {pool.submit(_worker_band, bottom_shift(size), size)}
-        todo = plan_shifts()[1:]
-        n_planned = len(todo) + 1
+        first = first_shifts()
+        pending = {pool.submit(_worker_band, first[0][0], first[0][1])}
+        todo = []
+        if len(first) > 1:
+            second = pool.submit(_worker_band, first[1][0], first[1][1], True)
+            pending.add(second)
+            while True:
+                try:
+                    todo = rest_shifts(*counts.get(timeout=0.1))
+                    break
+                except queue.Empty:
+                    stop_if_cancelled()
+                    if second.done():  # it failed before factorising: its error says why
+                        band = second.result()
+                        todo = rest_shifts(band.sigma, band.negative_pivots)
+                        break
+        n_planned = len(todo) + len(first)
         while todo or pending:
             pending |= {pool.submit(_worker_band, s, nev) for s, nev in todo}
             while pending:
                 done, pending = wait(pending, timeout=0.1, return_when=FIRST_COMPLETED)
-                if cancel is not None and cancel():
-                    event.set()
-                    raise Cancelled("computation cancelled")
+                stop_if_cancelled()
                 for fut in done:
                     bands.append(fut.result())
                     report_progress()
@@ -480,12 +557,22 @@ def _bands(W, An, k, tol, band_size, workers, progress, cancel, report):
     def report_progress():
         progress("eigensolver", min(0.99, _count_below(bands, _contiguous_upper(bands)) / k))
 
-    def plan_shifts():
-        return _plan_shifts(W, An, k, n_bands, size, overlap, scale, order)
+    from scipy.sparse.csgraph import connected_components
+
+    pieces = connected_components(W, directed=False)[0]
+
+    def first_shifts():
+        """Band 0 (places its own shift) and, when there are more, band 1 placed by Weyl's law."""
+        first = [(None, size)]
+        return first if n_bands == 1 else [*first, (_second_shift(pieces, size, overlap), size)]
+
+    def rest_shifts(sigma1, count1):
+        return _plan_rest(k, n_bands, size, overlap, pieces, sigma1, count1)
 
     try:
         return _bands_checked(W, An, k, tol, scale, order, size, overlap, n_bands, n_workers,
-                              can_fork, parallel, plan_shifts, bands, report_progress, cancel, report)
+                              can_fork, parallel, first_shifts, rest_shifts, bands, report_progress,
+                              cancel, report)
     except (Cancelled, SolverError):
         raise
     except Exception as exc:  # ARPACK or a worker raised something unexpected: say what
@@ -493,11 +580,11 @@ def _bands(W, An, k, tol, band_size, workers, progress, cancel, report):
 
 
 def _bands_checked(W, An, k, tol, scale, order, size, overlap, n_bands, n_workers, can_fork, parallel,
-                   plan_shifts, bands, report_progress, cancel, report):
+                   first_shifts, rest_shifts, bands, report_progress, cancel, report):
     if parallel:
         try:
             _run_bands_in_processes(W, An, k, tol, scale, order, size, overlap, n_workers, can_fork,
-                                    plan_shifts, bands, report_progress, cancel)
+                                    first_shifts, rest_shifts, bands, report_progress, cancel)
         except (Cancelled, SolverError):
             raise
         except (BrokenProcessPool, RuntimeError, OSError) as exc:
@@ -509,11 +596,15 @@ def _bands_checked(W, An, k, tol, scale, order, size, overlap, n_bands, n_worker
             bands.clear()
             parallel = False
     if not parallel:
-        todo = plan_shifts()
+        todo = first_shifts()
         while todo:
             for s, nev in todo:
                 bands.append(_solve_band(W, An, s, nev, tol, scale, cancel, order=order))
                 report_progress()
+            if len(bands) == 2 and n_bands > 1:  # band 1 has run: its count plans the rest
+                todo = rest_shifts(bands[1].sigma, bands[1].negative_pivots)
+                if todo:
+                    continue
             todo = [(s, size) for s in _next_shifts(bands, k, size, overlap)]
             if len(bands) > 2 * n_bands + 12:
                 raise SolverError("band-by-band solver could not cover the spectrum (gaps remain)")
@@ -540,7 +631,9 @@ def _contiguous_upper(bands) -> float:
 def _next_shifts(bands, k: int, band_size: int, overlap: int) -> list[float]:
     """Shifts for new bands: one inside each gap between certified intervals, else one above."""
     ivs = _sorted_intervals(bands)
-    shifts = []
+    # the bottom band placed its shift inside the spectrum and did not reach below 0 (eigenvalues
+    # bunched by symmetry, e.g. a sphere's): refill the bottom from below the spectrum
+    shifts = [] if ivs[0][0] == -np.inf else [bottom_shift(band_size)]
     hi = ivs[0][1]
     for lo, up in ivs[1:]:
         if lo > hi:
@@ -608,10 +701,10 @@ def _merge(bands, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
 def _inertia_mismatch(bands, mu: np.ndarray, k: int):
     """First shift where Sylvester's count disagrees with the eigenvalues found below it.
 
-    Returns (previous shift, shift, missing count) or None when every checked shift agrees.
+    Returns (previous shift or −inf, shift, missing count) or None when every checked shift agrees.
     """
     top = mu[k - 1] if len(mu) >= k else np.inf
-    prev = 0.0
+    prev = -np.inf
     for b in sorted(bands, key=lambda b: b.sigma):
         if b.negative_pivots is None or b.sigma <= 0:
             continue
@@ -639,7 +732,7 @@ def _finish(W, An, bands, k, tol, scale, cancel, report, order=None):
                 "counted twice"
             )
         # deflate what is known around sigma; the missing copies are then the nearest ones
-        width = sigma - lo
+        width = sigma - max(lo, 0.0)
         near = (vals > lo - width) & (vals < sigma + width)
         extra = _solve_band(W, An, sigma, missing + 6, tol, scale, cancel, seed=len(bands),
                             deflate=phi[:, near], order=order)
