@@ -9,7 +9,7 @@ from scipy.sparse.linalg import splu
 from hks_viewer.core import eigensolver, lanczos
 from hks_viewer.core.laplacian import build_operator
 from hks_viewer.core.mesh import clean_mesh
-from hks_viewer.core.shapes import icosphere
+from hks_viewer.core.shapes import grid, icosphere
 
 
 @pytest.fixture(scope="module")
@@ -112,13 +112,23 @@ def test_band_zero_sits_below_the_spectrum_but_not_at_zero():
         assert sigma < 0 and (top - sigma) / -sigma < 25
 
 
-def test_the_bottom_band_places_its_shift_inside_the_spectrum_and_holds_the_bottom(bumpy):
+def test_the_bottom_band_holds_the_bottom(bumpy):
     W, A, evals, _ = bumpy
     band = eigensolver._solve_band(W.tocsr(), A, None, 40, 1e-10, 1.0, None,
                                    order=eigensolver.fill_reducing_order(W))
-    assert band.sigma > 0 and band.lower == -np.inf
-    assert band.negative_pivots == int((evals < band.sigma).sum()) <= 20
+    assert band.sigma < 0 and band.lower == -np.inf
     np.testing.assert_allclose(band.evals, evals[:40], rtol=1e-9, atol=1e-9)
+
+
+def test_a_long_thin_strip_keeps_its_lowest_pairs_accurate():
+    """λ₁ of a 40 × 1 strip is ~1/2000 of the bottom band's top, where a relative residual is most
+    fragile (an indefinite shift inside the spectrum, tried, left the dragon's λ₁ at 4e-8)."""
+    v, f = grid(400, 10, width=40.0, height=1.0, jitter=0.2)
+    op = build_operator(clean_mesh(v, f))
+    vals, _vecs, report = eigensolver.solve_eigenpairs(op.stiffness, op.mass, 60, band_size=30, workers=1)
+    exact = np.sort([np.pi ** 2 * (m * m / 1600 + q * q) for m in range(80) for q in range(3)])[:60]
+    np.testing.assert_allclose(vals[1:12], exact[1:12], rtol=0.01)
+    assert report.max_residual < 1e-8
 
 
 def test_the_other_bands_are_planned_from_band_one_count():

@@ -6,10 +6,10 @@ solver's cost grows with the square of the number of vectors it keeps, so instea
 Each band is our own shift-invert Lanczos with partial reorthogonalisation
 (:mod:`hks_viewer.core.lanczos`; ARPACK finishes a band it cannot).
 
-- Band 0 places its own shift inside the spectrum, ~40 % of its pairs below it (checked by its
-  inertia count); band 1 is placed by Weyl's law (N(μ) ≈ pieces + μ/4π on unit area). Both start
-  at once; band 1's inertia count, sent as soon as it has factorised, calibrates N(λ) and places
-  the other bands while bands 0 and 1 run, so every band runs in parallel processes.
+- Band 0 sits below the spectrum (W − σA positive definite); band 1 is placed by Weyl's law
+  (N(μ) ≈ pieces + μ/4π on unit area). Both start at once; band 1's inertia count, sent as soon
+  as it has factorised, calibrates N(λ) and places the other bands while bands 0 and 1 run, so
+  every band runs in parallel processes.
 - A band holds the eigenvalues nearest σ, so it certifies that it holds *every* eigenvalue in
   (σ − d, σ + d), d its farthest one. Neighbouring bands overlap; we cut them at the widest gap inside
   the overlap (clusters of repeated eigenvalues stay whole) and refill any gap with another band.
@@ -59,8 +59,6 @@ ZERO_MODE_RATIO = 1e-9
 #: Below this many vertices the bands run in this process (worker start-up would not pay off).
 PARALLEL_MIN_VERTICES = 8_000
 PARALLEL_SPAWN_MIN_VERTICES = 40_000
-#: The bottom band's share of pairs below its shift (see :func:`_bottom_factor`).
-BOTTOM_BELOW = 0.4
 #: Lanczos steps allowed per wanted pair before ARPACK takes over the band (~2.1 are needed).
 LANCZOS_STEPS_PER_PAIR = 3
 
@@ -213,7 +211,7 @@ class Band:
 def _solve_band(W, A, sigma: float | None, nev: int, tol: float, scale: float, cancel: CancelFn | None,
                 seed: int = 0, deflate: np.ndarray | None = None, order=None,
                 announce: Callable[[float, int | None], None] | None = None) -> Band:
-    """Eigenpairs nearest σ (σ None: the bottom band, which places its own shift). ``deflate``
+    """Eigenpairs nearest σ (σ None: the bottom band, below the spectrum). ``deflate``
     (n, p), A-orthonormal eigenvectors already known, are projected out of the shift-inverted
     operator so that missing copies of a repeated eigenvalue (which single-vector Lanczos can skip)
     become visible."""
@@ -261,10 +259,7 @@ def _solve_band(W, A, sigma: float | None, nev: int, tol: float, scale: float, c
     parts = _residual_parts(W, A, vals, vecs)
     d = np.abs(vals - factor.sigma).max()
     margin = 1e-7 * max(d, abs(factor.sigma), 1e-12)  # a cluster at the far edge may be cut
-    # a bottom band holds every eigenvalue below σ when its reach passes 0 (λ ≥ 0), or when it found
-    # as many below σ as the factor counts (Sylvester)
-    below_all = factor.sigma < 0 or (bottom and (
-        factor.sigma - d <= 0 or factor.negative_pivots == int((vals < factor.sigma).sum())))
+    below_all = factor.sigma < 0
     return Band(
         sigma=factor.sigma,
         evals=vals,
@@ -414,8 +409,7 @@ def _band_layout(k: int, preferred: int, workers: int) -> tuple[int, int, int]:
 
 
 def bottom_shift(size: int) -> float:
-    """A shift below the whole spectrum (W − σA positive definite), for a bottom band whose shift
-    inside the spectrum cannot be checked by inertia.
+    """Band 0's shift, below the whole spectrum (W − σA positive definite).
 
     Not at 0⁻: the zero mode's θ = 1/(0 − σ) would dwarf the band's other θ and swamp their
     accuracy in the tridiagonal eigensolve (a band at σ = −1e-8 never converged). At 5 % of the
@@ -425,27 +419,12 @@ def bottom_shift(size: int) -> float:
 
 
 def _bottom_factor(W, A, nev: int, scale: float, order) -> ShiftedFactor:
-    """The bottom band's factor: σ inside the spectrum with ~40 % of the band's pairs below it.
+    """The bottom band's factor, below the whole spectrum (see :func:`bottom_shift`).
 
-    Below the whole spectrum (σ < 0) every wanted θ = 1/(λ − σ) lies on one side and Lanczos
-    needed 200 steps for 80 pairs at 100k vertices; with σ inside, the pairs below σ are a finite
-    set at the other end and 144–160 steps sufficed (45–35 % below). The band must still reach
-    below 0; where it does not, :func:`_next_shifts` refills the bottom. σ comes from Weyl's law on unit area,
-    N(μ) ≈ pieces + μ/4π; the factor's inertia says how many eigenvalues are really below it, and
-    σ is scaled down when that is over half the band (a mesh with a long boundary has more).
+    A shift inside the spectrum (40 % of the band below it) took 144–160 Lanczos steps instead of
+    200 for 80 pairs at 100k, but the indefinite factor's solves limit the lowest pairs' relative
+    residual to ~ε·σ/λ: 4e-8 for the dragon's λ₁ (σ/λ₁ = 140), far worse on a long thin shape.
     """
-    from scipy.sparse.csgraph import connected_components
-
-    pieces = connected_components(W, directed=False)[0]
-    sigma = 4.0 * np.pi * (pieces + BOTTOM_BELOW * nev)
-    for _ in range(3):
-        factor = _factor_near(W, A, sigma, scale, order)
-        below = factor.negative_pivots
-        if below is None:
-            break
-        if below <= 0.5 * nev:
-            return factor
-        sigma *= BOTTOM_BELOW * nev / below
     return _factor_near(W, A, bottom_shift(nev), scale, order)
 
 
@@ -631,9 +610,7 @@ def _contiguous_upper(bands) -> float:
 def _next_shifts(bands, k: int, band_size: int, overlap: int) -> list[float]:
     """Shifts for new bands: one inside each gap between certified intervals, else one above."""
     ivs = _sorted_intervals(bands)
-    # the bottom band placed its shift inside the spectrum and did not reach below 0 (eigenvalues
-    # bunched by symmetry, e.g. a sphere's): refill the bottom from below the spectrum
-    shifts = [] if ivs[0][0] == -np.inf else [bottom_shift(band_size)]
+    shifts = []
     hi = ivs[0][1]
     for lo, up in ivs[1:]:
         if lo > hi:

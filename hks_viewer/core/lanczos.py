@@ -68,8 +68,8 @@ def shift_invert_lanczos(
 ) -> tuple[np.ndarray, np.ndarray, int]:
     """The ``nev`` eigenpairs of W φ = λ A φ nearest σ: (λ ascending, Φ (n, nev) A-normalised, steps).
 
-    ``solve(b)`` returns (W − σA)⁻¹ b; ``A`` is the diagonal of A. Converged means ‖S y − θ y‖_A ≤
-    tol·|θ| for every wanted Ritz pair (ARPACK's criterion).
+    ``solve(b)`` returns (W − σA)⁻¹ b; ``A`` is the diagonal of A. Converged means an estimated
+    relative residual ‖(W − λA) φ‖ / |λ| ‖Aφ‖ ≤ tol for every wanted pair (see :func:`_converged`).
     """
     n = len(A)
     max_steps = int(min(max_steps, n - 1))
@@ -131,7 +131,7 @@ def shift_invert_lanczos(
         omega_prev, omega = omega, new
         steps = j + 1
         if steps % CHECK_EVERY == 0 or steps == max_steps:
-            converged, (theta, coef) = _converged(alpha, beta, steps, nev, tol)
+            converged, (theta, coef) = _converged(alpha, beta, steps, nev, tol, sigma)
             if len(theta) > 1 and abs(theta[0]) > SHIFT_TOO_CLOSE * abs(theta[1]):
                 raise ShiftOnEigenvalue(sigma, sigma + 1.0 / theta[0], sigma + 1.0 / theta[1])
             if converged == nev:
@@ -148,10 +148,18 @@ def shift_invert_lanczos(
     return vals[ascending], vecs[:, ascending], steps
 
 
-def _converged(alpha, beta, steps, nev, tol):
-    """How many of the nev largest-|θ| Ritz pairs meet the tolerance, and those pairs."""
+def _converged(alpha, beta, steps, nev, tol, sigma):
+    """How many of the nev largest-|θ| Ritz pairs meet the tolerance, and those pairs.
+
+    ‖S y − θ y‖ = |β s_last| becomes, for the purified vector, ‖(W − λA) y‖ ≈ |β s_last| / θ², so a
+    relative residual ‖(W − λA) y‖ / |λ| ‖A y‖ ≤ tol asks |β s_last| ≤ tol·|θ|·|λ θ|. ARPACK's test
+    (≤ tol·|θ|) is looser by |λ − σ|/|λ|: for the bottom band's lowest pairs, 140× on the dragon
+    (a relative residual of 9e-8 at tol 1e-10). |λ| is floored at 1 % of |σ| for the zero modes.
+    """
     theta, S = eigh_tridiagonal(alpha[:steps], beta[: steps - 1])
     wanted = np.argsort(-np.abs(theta))[:nev]  # largest |θ| first
+    th = theta[wanted]
+    lam = np.maximum(np.abs(sigma + 1.0 / th), 0.01 * abs(sigma))
     residual = np.abs(beta[steps - 1] * S[-1, wanted])
-    ok = int((residual <= tol * np.abs(theta[wanted])).sum())
-    return ok, (theta[wanted], S[:, wanted])
+    ok = int((residual <= tol * np.abs(th) * np.minimum(1.0, lam * np.abs(th))).sum())
+    return ok, (th, S[:, wanted])
