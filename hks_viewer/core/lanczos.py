@@ -10,8 +10,9 @@ basis only loses orthogonality as Ritz values converge, and *semi*-orthogonality
 accurate Ritz pairs (Simon, "The Lanczos algorithm with partial reorthogonalization", Math. Comp.
 1984). We estimate the loss with Simon's ω-recurrence (no extra products) and reorthogonalise
 only when it passes ``REORTHOGONALISE_AT``, two steps in a row, as Simon prescribes. Measured on a
-100k-vertex band of 80 pairs: 168 solves instead of ARPACK's 185, and the rest of the work
-3.5× smaller; the Ritz vectors come out orthonormal to 1e-10 with relative residuals ~1e-10.
+100k-vertex band of 80 pairs: 3.8 s against ARPACK's 7.1 s, 168 solves instead of 185 and the
+rest of the work 2.4× smaller; the Ritz vectors come out A-orthonormal to ~5e-10 with relative
+residuals ~2e-10.
 
 No restarts: the basis grows until every wanted Ritz value has converged (~2 vectors a pair).
 The Ritz vectors are "purified" by one more application of S, as ARPACK does in shift-invert
