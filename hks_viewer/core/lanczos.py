@@ -154,8 +154,8 @@ def _converged(alpha, beta, steps, nev, tol, sigma):
 
     ‖S y − θ y‖ = |β s_last| becomes, for the purified vector, ‖(W − λA) y‖ ≈ |β s_last| / θ², so a
     relative residual ‖(W − λA) y‖ / |λ| ‖A y‖ ≤ tol asks |β s_last| ≤ tol·|θ|·|λ θ|. ARPACK's test
-    (≤ tol·|θ|) is looser by |λ − σ|/|λ|: for the bottom band's lowest pairs, 140× on the dragon
-    (a relative residual of 9e-8 at tol 1e-10). |λ| is floored at 1 % of |σ| for the zero modes.
+    (≤ tol·|θ|) is looser by |λ − σ|/|λ|, which is large for pairs far below σ. |λ| is floored at
+    1 % of |σ| for the zero modes.
     """
     theta, S = eigh_tridiagonal(alpha[:steps], beta[: steps - 1])
     wanted = np.argsort(-np.abs(theta))[:nev]  # largest |θ| first
