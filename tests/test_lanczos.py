@@ -114,7 +114,7 @@ def test_band_zero_sits_below_the_spectrum_but_not_at_zero():
 
 def test_the_bottom_band_holds_the_bottom(bumpy):
     W, A, evals, _ = bumpy
-    band = eigensolver._solve_band(W.tocsr(), A, None, 40, 1e-10, 1.0, None,
+    band = eigensolver._solve_band(W.tocsr(), A, eigensolver.bottom_shift(40), 40, 1e-10, 1.0, None,
                                    order=eigensolver.fill_reducing_order(W))
     assert band.sigma < 0 and band.lower == -np.inf
     np.testing.assert_allclose(band.evals, evals[:40], rtol=1e-9, atol=1e-9)

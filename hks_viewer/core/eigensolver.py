@@ -208,17 +208,16 @@ class Band:
     residual_parts: np.ndarray | None = None
 
 
-def _solve_band(W, A, sigma: float | None, nev: int, tol: float, scale: float, cancel: CancelFn | None,
+def _solve_band(W, A, sigma: float, nev: int, tol: float, scale: float, cancel: CancelFn | None,
                 seed: int = 0, deflate: np.ndarray | None = None, order=None,
                 announce: Callable[[float, int | None], None] | None = None) -> Band:
-    """Eigenpairs nearest σ (σ None: the bottom band, below the spectrum). ``deflate``
-    (n, p), A-orthonormal eigenvectors already known, are projected out of the shift-inverted
-    operator so that missing copies of a repeated eigenvalue (which single-vector Lanczos can skip)
-    become visible."""
+    """Eigenpairs nearest σ. ``deflate`` (n, p), A-orthonormal eigenvectors already known, are
+    projected out of the shift-inverted operator so that missing copies of a repeated eigenvalue
+    (which single-vector Lanczos can skip) become visible. ``announce(σ, count)`` is told the
+    inertia count as soon as the factor exists."""
     n = W.shape[0]
     nev = min(nev, n - 2)
-    bottom = sigma is None
-    factor = _bottom_factor(W, A, nev, scale, order) if bottom else _factor_near(W, A, sigma, scale, order)
+    factor = _factor_near(W, A, sigma, scale, order)
     if announce is not None:  # the inertia count plans the other bands long before this one ends
         announce(factor.sigma, factor.negative_pivots)
     calls = [0]
@@ -226,14 +225,14 @@ def _solve_band(W, A, sigma: float | None, nev: int, tol: float, scale: float, c
     def project(y):
         return y if deflate is None else y - deflate @ (deflate.T @ (A * y))
 
-    def apply(x):
+    def shifted_solve(b):  # reads `factor` when called: the retry below may replace it
+        return project(factor.solve(b))
+
+    def apply(x):  # ARPACK's operator: the same, checking for a cancel (our Lanczos checks itself)
         calls[0] += 1
         if cancel is not None and calls[0] % 16 == 0 and cancel():
             raise Cancelled("computation cancelled")
-        return project(factor.solve(x))
-
-    def shifted_solve(b):  # reads `factor` when called: the retry below may replace it
-        return project(factor.solve(b))
+        return shifted_solve(x)
 
     v0 = project(np.random.default_rng(seed).standard_normal(n))
     notes = []
@@ -326,7 +325,7 @@ def _worker_init(W, A, tol, scale, order, cancel_event, counts):
     threadpool_limits(1)
 
 
-def _worker_band(sigma: float | None, nev: int, announce: bool = False) -> Band:
+def _worker_band(sigma: float, nev: int, announce: bool = False) -> Band:
     ev = _WORKER["cancel"]
     tell = (lambda s, c: _WORKER["counts"].put((s, c))) if announce else None
     return _solve_band(_WORKER["W"], _WORKER["A"], sigma, nev, _WORKER["tol"], _WORKER["scale"],
@@ -413,25 +412,18 @@ def bottom_shift(size: int) -> float:
 
     Not at 0⁻: the zero mode's θ = 1/(0 − σ) would dwarf the band's other θ and swamp their
     accuracy in the tridiagonal eigensolve (a band at σ = −1e-8 never converged). At 5 % of the
-    band's expected top (Weyl: μ ≈ 4π·size on unit area) the θ span only ~20×.
+    band's expected top (Weyl: μ ≈ 4π·size on unit area) the θ span only ~20×. Not inside the
+    spectrum either: with 40 % of the band below σ it took 144–160 Lanczos steps instead of 200 for
+    80 pairs at 100k, but the indefinite solves limited the lowest pairs' relative residual to
+    ~ε·σ/λ (4e-8 for the dragon's λ₁, σ/λ₁ = 140).
     """
     return -0.05 * 4.0 * np.pi * size
 
 
-def _bottom_factor(W, A, nev: int, scale: float, order) -> ShiftedFactor:
-    """The bottom band's factor, below the whole spectrum (see :func:`bottom_shift`).
-
-    A shift inside the spectrum (40 % of the band below it) took 144–160 Lanczos steps instead of
-    200 for 80 pairs at 100k, but the indefinite factor's solves limit the lowest pairs' relative
-    residual to ~ε·σ/λ: 4e-8 for the dragon's λ₁ (σ/λ₁ = 140), far worse on a long thin shape.
-    """
-    return _factor_near(W, A, bottom_shift(nev), scale, order)
-
-
 def _second_shift(pieces: int, size: int, overlap: int) -> float:
-    """Band 1's shift from Weyl's law alone (unit area: N(μ) ≈ pieces + μ/4π), aimed half an overlap
-    low: measured on eight meshes here, N(4π·120) was 117–128, so a gap to band 0 is rare (and
-    refilled at once)."""
+    """Band 1's shift from Weyl's law alone (unit area: N(μ) ≈ pieces + μ/4π), aimed a quarter of an
+    overlap low: measured on eight meshes here, N(4π·120) was 117–128, so a gap to band 0 is rare
+    (and :func:`_plan_rest` gives it a band of its own)."""
     centre = (size - overlap) + size / 2 - overlap / 4
     return 4.0 * np.pi * max(centre - pieces, 1.0)
 
@@ -495,7 +487,7 @@ def _run_bands_in_processes(W, An, k, tol, scale, order, size, overlap, n_worker
                     break
                 except queue.Empty:
                     stop_if_cancelled()
-                    if second.done():  # it failed before factorising: its error says why
+                    if second.done():  # ended (or failed: its error says why) unheard
                         band = second.result()
                         todo = rest_shifts(band.sigma, band.negative_pivots)
                         break
@@ -541,8 +533,8 @@ def _bands(W, An, k, tol, band_size, workers, progress, cancel, report):
     pieces = connected_components(W, directed=False)[0]
 
     def first_shifts():
-        """Band 0 (places its own shift) and, when there are more, band 1 placed by Weyl's law."""
-        first = [(None, size)]
+        """Band 0 below the spectrum and, when there are more, band 1 placed by Weyl's law."""
+        first = [(bottom_shift(size), size)]
         return first if n_bands == 1 else [*first, (_second_shift(pieces, size, overlap), size)]
 
     def rest_shifts(sigma1, count1):

@@ -29,8 +29,9 @@ from scipy.linalg import eigh_tridiagonal
 from hks_viewer.core.errors import Cancelled
 
 EPS = float(np.finfo(np.float64).eps)
-#: Reorthogonalise when the estimated |q_j · A q_i| passes this (ε^¾: measured residuals ~1e-10;
-#: √ε, Simon's semi-orthogonality, saved a quarter of the reorthogonalisations but left 4e-7).
+#: Reorthogonalise when the estimated |q_j · A q_i| passes this. Measured on a 100k band of 80: ε^¾,
+#: 98 reorthogonalisations in 168 steps, residuals 2e-10; √ε (Simon's semi-orthogonality), 56, but
+#: residuals 4e-7; ε^0.65, 74, 2e-9 (prototype: 4.5, 4.0 and 4.1 s a band).
 REORTHOGONALISE_AT = EPS ** 0.75
 CHECK_EVERY = 8
 #: A Ritz value this many times larger than the next means σ sits (nearly) on an eigenvalue: the
